@@ -434,14 +434,13 @@ def _real_part_bound(d: DDE) -> tuple[float, np.ndarray, np.ndarray]:
         mu, nb = mu0, n0
 
     def f(x):
-        return x - mu - float(np.sum(nb[1:] * np.exp(-x * d.tau[1:])))
+        with np.errstate(over="ignore"):  # exp(-x tau) = inf for x << 0 and large tau: f = -inf
+            return x - mu - float(np.sum(nb[1:] * np.exp(-x * d.tau[1:])))
 
+    # f(mu - 1) < 0 always; at any x > max(mu + sum nb, 0), f(x) > 0 since exp(-x tau) <= 1.
+    # (An upper end taken from exp(-lo tau) overflows for long delays.)
     lo = mu - 1.0
-    while f(lo) > 0:
-        lo = lo - 2 * abs(lo) - 1.0
-    hi = mu + float(np.sum(nb[1:] * np.exp(-lo * d.tau[1:]))) + 1.0
-    while f(hi) < 0:
-        hi = 2 * abs(hi) + 1.0
+    hi = max(mu + float(np.sum(nb[1:])), 0.0) + 1.0
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if f(mid) > 0:
