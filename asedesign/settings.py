@@ -32,11 +32,17 @@ default equal to the seed paper's choice (or ours, where the paper is silent: do
     delay_speeds = [20.0, 21.0, 22.0, 23.0]   # [m/s] critical delays (fig. 13)
     tune_speeds = [20.0, 21.0, 22.0, 23.0]    # [m/s] tuning scenarios
     tune_delays = [0.014]                     # [s]
-    tune_margin = 0.5                          # delta in Re(lambda) <= -delta [1/s]
+    tune_margin = 0.02                         # delta in Re(lambda) <= -delta at tau_d and tau = 0 [1/s]
     synthesis = "riccati"   # "riccati" (control.hinfsyn, default: seconds) or "lmi" (cvxpy + Clarabel: minutes
                             # on the 38-state wing plant, see docs/synthesis.md); both certified alike
     tune = true             # run the fixed-order delay-aware tuning stage
-    tune_max_iter = 15      # IPOPT iterations of the tuning
+    tune_max_iter = 60      # BFGS iterations per phase of the tuning (penalty, each barrier weight)
+    tune_check_speeds = [0.5, 1, 2, 5, 10, 15, 18, 19, 20, 21, 22, 23, 24, 25]  # [m/s] stability at tau_d required
+    tune_margin_factor = 1.5   # required critical delay at tune_speeds: factor x that of the reduced controller
+    tune_hinf_factor = 1.2     # (c): exact-delay H-inf at V_d within this factor of the full-order gamma (reported)
+    tune_rounds = 3            # cutting-plane rounds (violated check scenarios added)
+    tune_time_limit = 0        # [s] optional wall-time cap of the tuning optimiser; 0 = none (the default:
+                               # the iteration budget alone decides, so results do not depend on machine load)
 """
 from __future__ import annotations
 
@@ -50,6 +56,14 @@ from .problem import Problem, _integer, _keys, _number, _positive
 
 __all__ = ["ActuatorSettings", "WeightSettings", "DesignSettings", "actuator_settings", "weight_settings",
            "design_settings"]
+
+
+def _time_limit(value) -> float:
+    """``design.tune_time_limit``: a wall-time cap [s] > 0, or 0 for none."""
+    v = _number("design.tune_time_limit", value)
+    if not (np.isfinite(v) and v >= 0):
+        raise InputError("design.tune_time_limit", value, "must be a finite time >= 0 [s] (0 = no limit)")
+    return float(v)
 
 
 def _list(key: str, value, *, length: int | None = None, positive: bool = False) -> tuple[float, ...]:
@@ -170,7 +184,12 @@ class DesignSettings:
     tune_margin: float
     synthesis: str = "riccati"
     tune: bool = True
-    tune_max_iter: int = 15
+    tune_max_iter: int = 60
+    tune_check_speeds: tuple[float, ...] = (0.5, 1.0, 2.0, 5.0, 10.0, 15.0, 18.0, 19.0, 20.0, 21.0, 22.0, 23.0, 24.0, 25.0)
+    tune_margin_factor: float = 1.5
+    tune_hinf_factor: float = 1.2
+    tune_rounds: int = 3
+    tune_time_limit: float = 0.0
 
 
 _DESIGN_DEFAULTS = {
@@ -184,10 +203,15 @@ _DESIGN_DEFAULTS = {
     "delay_speeds": [20.0, 21.0, 22.0, 23.0],
     "tune_speeds": [20.0, 21.0, 22.0, 23.0],
     "tune_delays": [0.014],
-    "tune_margin": 0.5,
+    "tune_margin": 0.02,
     "synthesis": "riccati",
     "tune": True,
-    "tune_max_iter": 15,
+    "tune_max_iter": 60,
+    "tune_check_speeds": [0.5, 1.0, 2.0, 5.0, 10.0, 15.0, 18.0, 19.0, 20.0, 21.0, 22.0, 23.0, 24.0, 25.0],
+    "tune_margin_factor": 1.5,
+    "tune_hinf_factor": 1.2,
+    "tune_rounds": 3,
+    "tune_time_limit": 0.0,
 }
 
 
@@ -216,6 +240,11 @@ def design_settings(problem: Problem) -> DesignSettings:
         synthesis=g["synthesis"],
         tune=g["tune"],
         tune_max_iter=_integer("design.tune_max_iter", g["tune_max_iter"], minimum=1),
+        tune_check_speeds=_list("design.tune_check_speeds", g["tune_check_speeds"], positive=True),
+        tune_margin_factor=_positive("design.tune_margin_factor", g["tune_margin_factor"]),
+        tune_hinf_factor=_positive("design.tune_hinf_factor", g["tune_hinf_factor"]),
+        tune_rounds=_integer("design.tune_rounds", g["tune_rounds"], minimum=1),
+        tune_time_limit=_time_limit(g["tune_time_limit"]),
         speed=_positive("design.speed", g["speed"]),
         delay=delay,
         pade_order=order,

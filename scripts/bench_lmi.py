@@ -44,9 +44,57 @@ def _job_lmi(path, solver, q):
     try:
         r = hinf_lmi(pl.sys, pl.nmeas, pl.ncon, solver=solver, on_failure="return")
         q.put({"gamma_opt": r.gamma_opt, "gamma": r.gamma, "cl": r.closed_loop_hinf, "ok": r.ok,
-               "status": r.status.value, "msg": "" if r.ok else r.message, "t": time.perf_counter() - t0})
+               "status": r.status.value, "msg": "" if r.ok else r.message, "t": time.perf_counter() - t0,
+               "solves": r.n_solves})
     except Exception as exc:  # noqa: BLE001 - reported in the table
         q.put({"ok": False, "status": "error", "msg": f"{type(exc).__name__}: {exc}", "t": time.perf_counter() - t0})
+
+
+WING_SPEEDS = (1.0, 10.0, 19.0, 21.0, 23.0)  # [m/s]; the plant model needs V > 0: 1 m/s stands for wind-off
+
+
+def _wing_plants(cache_dir):
+    from asedesign.pipeline.cache import Cache
+    from asedesign.pipeline.design import run_design
+    from asedesign.problem import load_problem
+    from asedesign.settings import actuator_settings, design_settings, weight_settings
+    from asedesign.synthesis.wing import wing_generalized_plant
+
+    pr = load_problem(None)
+    run = run_design(pr, out_dir=Path(cache_dir) / "bench_lmi_wing", cache=Cache(Path(cache_dir) / ".cache"),
+                     figures=False, stop_after="flutter")
+    system, act, w = run.objects["system"], actuator_settings(pr).system(), weight_settings(pr)
+    d = design_settings(pr)
+    plants = {V: wing_generalized_plant(system, act, w, V, pr.flight.rho, tau=d.delay)
+              for V in sorted(set(WING_SPEEDS) | {d.speed})}
+    return d, plants
+
+
+def _job_wing(cache_dir, solver, q):
+    import warnings
+
+    warnings.filterwarnings("ignore")
+    import numpy as np
+
+    from asedesign.reduction import lower_lft
+    from asedesign.synthesis import hinf_lmi
+
+    try:
+        d, plants = _wing_plants(cache_dir)
+        gp = plants[d.speed]
+        t0 = time.perf_counter()
+        r = hinf_lmi(gp.sys, gp.nmeas, gp.ncon, solver=solver, on_failure="return")
+        t = time.perf_counter() - t0
+        out = {"gamma_opt": r.gamma_opt, "gamma": r.gamma, "cl": r.closed_loop_hinf, "ok": r.ok,
+               "status": r.status.value, "msg": "" if r.ok else r.message, "t": t, "solves": r.n_solves,
+               "n": gp.sys.nstates, "order": r.order, "speed": d.speed, "delay": d.delay}
+        if r.ok:
+            out["max_re_pole"] = {f"{V:g}": float(np.max(np.linalg.eigvals(
+                np.asarray(lower_lft(p.sys, r.controller, nmeas=gp.nmeas, ncon=gp.ncon).A)).real))
+                for V, p in plants.items()}
+        q.put(out)
+    except Exception as exc:  # noqa: BLE001 - reported in the table
+        q.put({"ok": False, "status": "error", "msg": f"{type(exc).__name__}: {exc}", "t": float("nan")})
 
 
 def _job_hinfsyn(path, q):
@@ -88,6 +136,49 @@ def _run(target, args, timeout):
         return {"ok": False, "status": "crash", "msg": f"child exit code {p.exitcode}", "t": float("nan")}
 
 
+# analysed causes of the remaining failures (what the automatic message cannot say)
+REASONS = {
+    ("REA4", "CLARABEL"): "true: the open-loop mode 0.6065 is exactly uncontrollable from u (PBH: sigma_min [A - lambda I, B2] = 0);"
+                          " no stabilising controller exists",
+    ("FS", "CLARABEL"): "Clarabel's 'optimal' points of the gamma minimisation are not feasible (R indefinite at eps = 1e-9,"
+                        " the LMIs violated by 0.7 % at eps = 1e-6, gamma ~ 8e4 on a badly scaled plant); such points are"
+                        " refused, so no gamma_opt is claimed",
+    ("WEC1", "CLARABEL"): "every back-off SDP ends in Clarabel solver_error and the gamma-optimal point does not reconstruct"
+                          " (Theta not negative on ker Gamma'); only the re-solve with strictness 1e-4 gamma reconstructs",
+    ("ROC2", "CLARABEL"): "the refined level (0.04109) reconstructs nowhere (unstable closed loops, back-off solver_error);"
+                          " delivered from the first level (0.04289)",
+}
+REASONS[("WEC2", "CLARABEL")] = REASONS[("WEC3", "CLARABEL")] = REASONS[("WEC1", "CLARABEL")]
+
+
+def _cone_note(r):
+    """PSD cone sizes of the gamma minimisation and Clarabel's dense-factorisation cost per iteration."""
+    n, nw, nz, nu, ny = r["n"], r["nw"], r["nz"], r["nu"], r["ny"]
+    ms = [2 * n, n + nz - nu + nw, n + nw - ny + nz, n, n]
+    flops = sum((m * (m + 1) / 2) ** 3 / 3 for m in ms)
+    return (f"PSD cones m = {ms[0]} (coupling), {ms[1]}, {ms[2]} (projected LMIs), 2 x {n} (bounds): ~{flops / 1e9:.0f} GFlop"
+            " per Clarabel iteration (dense O(d^3) scaling blocks, d = m(m+1)/2), 20-35 iterations per SDP")
+
+
+def _load_wing(out):
+    f = Path(out) / "lmi_wing.json"
+    if not f.is_file():
+        return {}
+    w = json.loads(f.read_text())
+    if not w.get("ok"):
+        return {"status": w.get("status"), "message": w.get("msg"), "time [s]": _f(w.get("t"), "{:.1f}"), "run": w.get("date")}
+    poles = w.get("max_re_pole", {})
+    return {
+        "run": f"{w.get('date')}, solver {w.get('solver')}",
+        "plant states / controller order": f"{w.get('n')} / {w.get('order')}",
+        "gamma_opt / gamma / certified cl": f"{_f(w['gamma_opt'])} / {_f(w['gamma'])} / {_f(w['cl'])}",
+        "synthesis time [s] / SDP solves": f"{_f(w['t'], '{:.1f}')} / {w.get('solves')}",
+        "closed-loop max Re pole by speed [m/s: 1/s] (1 m/s stands for wind-off)": ", ".join(
+            f"{k}: {v:.4g}" for k, v in poles.items()),
+        "stable at [m/s]": ", ".join(k for k, v in poles.items() if v < 0) or "none",
+    }
+
+
 def _f(x, fmt="{:.6g}"):
     if x is None:
         return "-"
@@ -106,7 +197,11 @@ def main(argv=None) -> int:
     ap.add_argument("--scs-max-states", type=int, default=20, help="run SCS only up to this many states")
     ap.add_argument("--plants", default="", help="comma-separated subset")
     ap.add_argument("--out", default=str(REPO / "benchmarks"))
-    ap.add_argument("--merge", default="", help="comma-separated lmi.json files to merge and render (no solving)")
+    ap.add_argument("--merge", default="", help="comma-separated lmi.json files to merge (later ones override, per"
+                    " solver) and render, no solving")
+    ap.add_argument("--wing", action="store_true", help="also the seed wing at V_d (LMI, first solver)")
+    ap.add_argument("--wing-timeout", type=float, default=1800.0)
+    ap.add_argument("--wing-cache", default=str(REPO / "results"), help="folder of the pipeline cache for the wing")
     args = ap.parse_args(argv)
 
     from asedesign.synthesis import compleib_names, load_compleib
@@ -121,7 +216,7 @@ def main(argv=None) -> int:
         byname = {}
         for f in args.merge.split(","):  # later files override earlier ones
             for r in json.loads(Path(f).read_text()):
-                byname[r["plant"]] = r
+                byname.setdefault(r["plant"], {}).update(r)  # per key: a CLARABEL-only rerun keeps SCS
         rows = list(byname.values())
         order = {n: i for i, n in enumerate(compleib_names(folder))}
         rows.sort(key=lambda r: order.get(r["plant"], 1e9))
@@ -144,6 +239,14 @@ def main(argv=None) -> int:
               flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.wing:
+        w = _run(_job_wing, (args.wing_cache, solvers[0]), args.wing_timeout)
+        w["solver"] = solvers[0]
+        w["date"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+        print("seed wing:", w, flush=True)
+        (out / "lmi_wing.json").write_text(json.dumps(w, indent=1, default=str))
+    if not rows and not args.merge:
+        rows = json.loads((out / "lmi.json").read_text()) if (out / "lmi.json").is_file() else []
     (out / "lmi.json").write_text(json.dumps(rows, indent=1, default=str))
     limits = sorted({tuple(r.get("timeouts", (args.timeout, args.hinfsyn_timeout))) for r in rows})
     lim_txt = ", ".join(f"{a:g} s / {b:g} s" for a, b in limits)
@@ -160,28 +263,45 @@ def main(argv=None) -> int:
     hdr = "| plant | n | nw | nz | nu | ny | hinfsyn gamma | hinfsyn cl | t [s] |"
     sep = "|---|---|---|---|---|---|---|---|---|"
     for s in solvers:
-        hdr += f" {s} gamma_opt | {s} cl | {s} cl/opt | {s} t [s] | {s} status |"
-        sep += "---|---|---|---|---|"
+        hdr += f" {s} gamma_opt | {s} cl | {s} cl/opt | {s} t [s] | {s} SDPs | {s} status |"
+        sep += "---|---|---|---|---|---|"
     lines += [hdr, sep]
-    notes = []
+    notes, hnotes = [], []
     for r in rows:
         h = r["hinfsyn"]
         line = (f"| {r['plant']} | {r['n']} | {r['nw']} | {r['nz']} | {r['nu']} | {r['ny']} | "
                 f"{_f(h.get('gamma')) if h['ok'] else 'fail'} | {_f(h.get('cl')) if h['ok'] else '-'} | {_f(h.get('t'), '{:.2f}')} |")
         if not h["ok"]:
-            notes.append(f"- {r['plant']} hinfsyn: {' '.join(str(h.get('msg', '')).split())}")
+            hnotes.append(f"- {r['plant']}: {' '.join(str(h.get('msg', '')).split())}")
         for s in solvers:
             c = r.get(s, {"ok": False, "status": "not run", "msg": "", "t": None})
             ratio = c["cl"] / c["gamma_opt"] if c.get("ok") and c.get("gamma_opt") else None
             line += (f" {_f(c.get('gamma_opt'))} | {_f(c.get('cl')) if c.get('ok') else '-'} | {_f(ratio, '{:.4f}')} |"
-                     f" {_f(c.get('t'), '{:.2f}')} | {c.get('status')} |")
+                     f" {_f(c.get('t'), '{:.2f}')} | {_f(c.get('solves'), '{:d}')} | {c.get('status')} |")
+            why = REASONS.get((r["plant"], s), "")
+            if not why and c.get("status") == "timeout":
+                why = _cone_note(r)
             if not c.get("ok") and c.get("status") not in ("skipped", "not run"):
-                notes.append(f"- {r['plant']} {s}: {c.get('status')}: {c.get('msg', '')}")
+                notes.append(f"- {r['plant']} (n={r['n']}) {s}: {c.get('status')}: {' '.join(str(c.get('msg', '')).split())}"
+                             + (f" -- {why}" if why else ""))
+            elif ratio is not None and ratio > 1.01:
+                notes.append(f"- {r['plant']} (n={r['n']}) {s}: certified, but cl/opt = {ratio:.4f} > 1.01"
+                             + (f" -- {why}" if why else ""))
         lines.append(line)
-    ok = [r for r in rows if r.get(solvers[0], {}).get("ok")]
-    lines += ["", f"{solvers[0]}: {len(ok)} of {len(rows)} plants delivered a certified controller.", ""]
+    first = solvers[0]
+    ok = [r for r in rows if r.get(first, {}).get("ok")]
+    within = [r for r in ok if r[first]["cl"] <= 1.01 * r[first]["gamma_opt"]]
+    lines += ["", f"{first}: {len(ok)} of {len(rows)} plants delivered a certified controller; {len(within)} of them"
+              " within 1 % of the LMI optimum (cl <= 1.01 gamma_opt).", ""]
+    wing = _load_wing(out)
+    if wing:
+        lines += ["## Seed wing (generalized plant at V_d, second-order Pade of tau_d)", ""]
+        lines += [f"- {k}: {v}" for k, v in wing.items()]
+        lines += [""]
     if notes:
-        lines += ["## Failures and reasons", ""] + notes
+        lines += ["## LMI failures and reasons", ""] + notes + [""]
+    if hnotes:
+        lines += ["## hinfsyn (Riccati) failures", ""] + hnotes
     (out / "lmi.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {out / 'lmi.md'}")
     return 0

@@ -20,10 +20,14 @@ from asedesign.reduction import lower_lft
 from test_pipeline_design import small_seed_text
 
 
+#: a short tuning (the stage's own tests live in tests/test_tuning_*.py)
+TUNE_FAST = "tune_rounds = 1\ntune_check_speeds = [10.0, 20.0, 23.0]\n"
+
+
 @pytest.fixture(scope="module")
 def coarse_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("coarse")
-    p = loads_problem(small_seed_text('[design]\nsynthesis = "riccati"\ntune_max_iter = 3\n'))
+    p = loads_problem(small_seed_text('[design]\nsynthesis = "riccati"\ntune_max_iter = 3\n' + TUNE_FAST))
     return run_design(p, out_dir=d / "seed", cache=Cache(d / "cache"), figures=False)
 
 
@@ -75,6 +79,7 @@ def test_tuning_reports_status_and_verification(coarse_run):
     assert set(T["critical_delay_s"]) == {"20", "21", "22", "23"}
 
 
+@pytest.mark.slow  # three commands, each running the chain up to its stage (about 25 s)
 def test_stage_commands(tmp_path, capsys):
     f = tmp_path / "coarse.toml"
     f.write_text(small_seed_text())
@@ -88,3 +93,84 @@ def test_stage_commands(tmp_path, capsys):
     assert main(["reduce", str(f), "--riccati", "--order", "5", "--json", "--out", str(tmp_path / "o")]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["order"] == 5 and r["closed_loop_stable"] is True and r["hinf_reduced"] >= r["hinf_full"] * (1 - 1e-9)
+
+
+def test_rerun_takes_tuning_from_cache_and_writes_every_figure(coarse_run, tmp_path):
+    from asedesign.delay.wing import wing_critical_delays
+
+    cache = Cache(coarse_run.out_dir.parent / "cache")
+    r2 = run_design(coarse_run.problem, out_dir=tmp_path / "seed", cache=cache, figures=True)
+    cached = {s.name: s.cached for s in r2.stages}
+    for name in ("coupling: GAFs", "rfa: minimum state", "synthesis: H-infinity (riccati)", "reduction: balanced truncation",
+                 "delay: critical delays", "tuning: fixed order, exact delay"):
+        assert cached[name], name
+    assert not cached["structure: modes"]
+    # the cached stages give the numbers the computed ones gave
+    s1 = json.loads((coarse_run.out_dir / "summary.json").read_text())
+    s2 = json.loads((tmp_path / "seed" / "summary.json").read_text())
+    for stage in ("synthesis", "reduction", "delay"):
+        assert {k: v for k, v in s2[stage].items() if k != "cached"} == {k: v for k, v in s1[stage].items() if k != "cached"}
+    for name in ("controller_full.npz", "controller_reduced.npz"):
+        with np.load(coarse_run.out_dir / name) as a, np.load(tmp_path / "seed" / name) as b:
+            for m in "ABCD":
+                np.testing.assert_array_equal(a[m], b[m])
+    T1, T2 = coarse_run.summary["tuning"], r2.summary["tuning"]
+    assert T2["cached"] and not T1["cached"]
+    for k in ("status", "feasible", "critical_delay_s", "abscissa", "order"):
+        assert T2[k] == T1[k]
+    with np.load(coarse_run.out_dir / "controller_tuned.npz") as a, np.load(tmp_path / "seed" / "controller_tuned.npz") as b:
+        for m in "ABCD":
+            np.testing.assert_array_equal(a[m], b[m])
+    # the restored controller really has the stored critical delay (recomputed by the crossing method)
+    tc = wing_critical_delays(r2.objects["system"], r2.objects["actuators"], r2.objects["controller_tuned"], [20.0],
+                              1.225).critical_delay_s[20.0]
+    assert tc == pytest.approx(T2["critical_delay_s"]["20"], rel=1e-9, abs=1e-12)
+    # before/after grid: the "before" column at tau_d, V_d is the reduced controller's abscissa
+    C = r2.summary["tuning_comparison"]
+    loop = wing_delayed_loop(r2.objects["system"], r2.objects["actuators"], r2.objects["controller_reduced"], 23.0, 1.225)
+    ref = rightmost_roots(loop.matrices(), [0.0, 0.014], count=4).spectral_abscissa
+    assert C["abscissa_at_design_before"] == pytest.approx(ref, abs=1e-9)
+    figs = {"modes.png", "cp_maps.png", "rfa_fit.png", "root_locus.png", "vg.png", "hsv.png", "rightmost_roots.png",
+            "time_histories.png", "tuning_before_after.png"}
+    assert figs <= {p.name for p in (tmp_path / "seed").glob("*.png")}
+    report = (tmp_path / "seed" / "report.md").read_text()
+    assert all(f"]({f})" in report for f in figs)
+
+
+def test_tuning_cache_key_follows_inputs(coarse_run):
+    from asedesign.pipeline.design import DesignRun, control_cache_key, tuning_cache_key
+
+    p = coarse_run.problem
+    c0 = control_cache_key(p, "rfa-a")
+    assert control_cache_key(loads_problem(small_seed_text('[design]\nsynthesis = "riccati"\ntune_max_iter = 3\n' + TUNE_FAST)),
+                             "rfa-a") == c0
+    assert control_cache_key(loads_problem(small_seed_text(
+        '[weights]\nnoise_num = [0.02]\n[design]\nsynthesis = "riccati"\ntune_max_iter = 3\n' + TUNE_FAST)), "rfa-a") != c0
+    assert control_cache_key(p, "rfa-b") != c0
+    assert control_cache_key(loads_problem(small_seed_text('[design]\nsynthesis = "riccati"\ntune_max_iter = 7\n' + TUNE_FAST)),
+                             "rfa-a") == c0  # a tuning-only setting does not rerun synthesis
+    run = DesignRun(problem=p, out_dir=coarse_run.out_dir, objects=dict(coarse_run.objects))
+    k0 = tuning_cache_key(run, p, "rfa-a")
+    assert tuning_cache_key(run, loads_problem(small_seed_text('[design]\nsynthesis = "riccati"\ntune_max_iter = 3\n' + TUNE_FAST)),
+                            "rfa-a") == k0
+    pw = loads_problem(small_seed_text('[weights]\nnoise_num = [0.02]\n[design]\nsynthesis = "riccati"\ntune_max_iter = 3\n' + TUNE_FAST))
+    assert tuning_cache_key(run, pw, "rfa-a") != k0           # a weight
+    assert tuning_cache_key(run, p, "rfa-b") != k0            # the aerodynamics
+    Kr = run.objects["controller_reduced"]
+    run.objects["controller_reduced"] = control.ss(Kr.A, Kr.B, 1.001 * Kr.C, Kr.D)
+    assert tuning_cache_key(run, p, "rfa-a") != k0            # the controller being tuned
+
+
+def test_weight_change_reruns_synthesis_onward(coarse_run, tmp_path):
+    cache = Cache(coarse_run.out_dir.parent / "cache")  # warm: every entry of the coarse run
+    p = loads_problem(small_seed_text('[weights]\nnoise_num = [0.02]\n[design]\nsynthesis = "riccati"\ntune_max_iter = 3\n'
+                                      + TUNE_FAST))
+    r = run_design(p, out_dir=tmp_path / "w", cache=cache, figures=False, stop_after="synthesis")
+    cached = {s.name: s.cached for s in r.stages}
+    assert cached["coupling: GAFs"] and cached["rfa: minimum state"]
+    assert not cached["synthesis: H-infinity (riccati)"]
+    # a new controller for the new weight (not the cached one)
+    K0, K1 = coarse_run.objects["controller"], r.objects["controller"]
+    assert K1.nstates == K0.nstates
+    resp = [np.array([K(1j * w) for w in (1.0, 30.0, 100.0)]) for K in (K0, K1)]  # realization-independent
+    assert np.max(np.abs(resp[1] - resp[0])) > 1e-3 * np.max(np.abs(resp[0]))

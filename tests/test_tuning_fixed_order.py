@@ -185,9 +185,7 @@ def test_delay_margin_gradient_and_mode():
     dm = []
     for P in plants:
         A = closed_loop(P, *par.matrices(res.p), 1.0).A
-        # verify=False: the delay module's own cross-check at mid-interval delays ~2 s
-        # currently overflows in its Newton polish (reported); checked by hand below
-        dm.append(critical_delays(A[0], A[1], verify=False).delay_margin)
+        dm.append(critical_delays(A[0], A[1]).delay_margin)
         below = rightmost_roots([A[0], A[1]], [0.0, 0.98 * dm[-1]], count=4).roots[0].real
         above = rightmost_roots([A[0], A[1]], [0.0, 1.02 * dm[-1]], count=4).roots[0].real
         assert below < 0 < above
@@ -222,11 +220,11 @@ def test_hinf_with_required_delay_margins():
     plants = [flutter_like_plant(0.05), flutter_like_plant(0.02)]
     par, p0 = ModalParametrization.from_controller(*starting_controller(gain=2.0))
     scs = make_scenarios(plants, [0.05], par, performance=lambda i, j: i == 0)
-    dm0 = [critical_delays(*closed_loop(P, *par.matrices(p0), 1.0).A, verify=False).delay_margin for P in plants]
+    dm0 = [critical_delays(*closed_loop(P, *par.matrices(p0), 1.0).A).delay_margin for P in plants]
     h0 = delayed_hinf(scs[0].system(p0)).value
     res = tune(scs, p0, objective="hinf", delta=0.05, m=2, max_iter=20, margin_min=[1.5 * d for d in dm0])
     assert res.feasible and res.verification.passed
-    dm = [critical_delays(*closed_loop(P, *par.matrices(res.p), 1.0).A, verify=False).delay_margin for P in plants]
+    dm = [critical_delays(*closed_loop(P, *par.matrices(res.p), 1.0).A).delay_margin for P in plants]
     assert all(d >= 1.5 * d0 * (1 - 1e-9) for d, d0 in zip(dm, dm0))  # checked by the delay module
     assert res.objective < h0
 

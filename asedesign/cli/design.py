@@ -18,7 +18,8 @@ HELP = "run the whole design chain on a problem and write results/<problem>/ (su
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--no-cache", action="store_true", help="recompute the GAFs and the RFA")
+    parser.add_argument("--no-cache", action="store_true",
+                        help="recompute every cached stage (GAF, RFA, synthesis, reduction, delay, tuning)")
     parser.add_argument("--cache-dir", default=None, help="stage cache folder (default: results/.cache)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
 

@@ -37,34 +37,13 @@ def speed_grid(args, modes, b_ref) -> np.ndarray:
     return np.linspace(lo, hi, args.nv)
 
 
-def vg_figure(res, path: Path, labels=None) -> Path:
-    """V-g and V-f curves of every tracked mode with the crossings marked."""
+def _save_vg(res, path: Path, labels=None) -> Path:
+    """Write the library's V-g / V-f figure (:func:`asedesign.coupling.plots.vg_figure`)."""
     figure_backend()
-    import matplotlib.pyplot as plt
+    from ..coupling.plots import vg_figure
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 7.0), sharex=True)
-    V = res.speeds
-    for j in range(res.damping.shape[1]):
-        lab = labels[j] if labels is not None and j < len(labels) else f"mode {j + 1}"
-        ax1.plot(V, res.damping[:, j], label=lab)
-        ax2.plot(V, res.frequencies_hz[:, j], label=lab)
-    ax1.axhline(0.0, color="k", lw=0.7)
-    for c in res.crossings:
-        mk = "o" if c.kind == "flutter" else "s"
-        ax1.plot([c.speed_m_s], [0.0], "k" + mk, mfc="none")
-        ax2.plot([c.speed_m_s], [c.frequency_hz], "k" + mk, mfc="none")
-        ax2.annotate(f"{c.kind} {c.speed_m_s:.2f} m/s", (c.speed_m_s, c.frequency_hz), fontsize=8,
-                     textcoords="offset points", xytext=(4, 4))
-    ax1.set_ylabel("damping g [-]")
-    ax1.set_ylim(max(-1.0, float(np.min(res.damping)) * 1.1), max(0.2, float(np.max(res.damping)) * 1.1))
-    ax2.set_ylabel("frequency [Hz]")
-    ax2.set_xlabel("V [m/s]")
-    ax1.legend(fontsize=8, ncol=3)
-    ax1.set_title(f"p-k flutter analysis, rho = {res.rho:g} kg/m^3")
-    fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    vg_figure(res, labels=labels).savefig(path, dpi=120)
     return path
 
 
@@ -86,7 +65,7 @@ def run(args) -> dict:
         "gaf_seconds": t_gaf,
         "flutter_omega_rad_s": res.flutter_omega,
     })
-    fig = vg_figure(res, output_dir(args, problem.name) / f"flutter_{gafs.model}.png", labels=gafs.modes.mode_labels)
+    fig = _save_vg(res, output_dir(args, problem.name) / f"flutter_{gafs.model}.png", labels=gafs.modes.mode_labels)
     summary["figure"] = str(fig)
     args.echo(f"p-k flutter analysis of '{problem.name}' ({gafs.model}, rho = {res.rho:g} kg/m^3, M = {gafs.mach:g}, "
               f"{gafs.n_modes} modes, V = {speeds[0]:.3g}..{speeds[-1]:.3g} m/s)")

@@ -20,4 +20,7 @@ def run(args) -> dict:
     t = S["tuning"]
     args.echo(dump(t))
     return {"order": t["order"], "critical_delay_s": t["critical_delay_s"], "hinf": t["hinf"],
-            "solve_s": t["solve_s"], "status": t["status"], "feasible": t["feasible"]}
+            "solve_s": t["solve_s"], "status": t["status"], "feasible": t["feasible"],
+            "required_critical_delay_s": t.get("required_critical_delay_s"),
+            "hinf_full_order_exact_delay": t.get("hinf_full_order_exact_delay"),
+            "requirements": t.get("requirements")}

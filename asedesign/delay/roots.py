@@ -981,6 +981,11 @@ def _select_and_polish(d: DDE, norms, est, count, N, polish) -> _Sel:
         if polish:
             p = _newton(A, tau, norms, lam0, real=real and lam0.imag == 0)
             lam, v, r = p.lam, p.v, p.residual
+            # a diverged Newton iteration may end at a huge (or non-finite) lam whose complex abs()
+            # overflows: treat it as a failed estimate, like a large residual
+            if not (max(abs(lam.real), abs(lam.imag)) < 1e150):
+                failed.append(lam0)
+                continue
             if real and lam.imag != 0 and abs(lam.imag) <= 1e-10 * (1 + abs(lam)) and r < MULTIPLE_RESIDUAL_TOL:
                 q = _newton(A, tau, norms, complex(lam.real), v0=v, real=True)
                 if q.residual <= r:

@@ -17,20 +17,28 @@ Method (details and choices in ``docs/synthesis.md``):
 
    with ``N_R`` a basis of ``ker [B2' D12']`` and ``N_S`` of ``ker [C2 D21]``. No rank or
    imaginary-axis-zero assumption is needed. ``D22`` is removed by a loop shift.
+   A solver point is accepted only if it satisfies the LMIs (checked in numpy); a stalled
+   Clarabel run is retried with a relaxed reduced gap tolerance.
 3. **Refinement.** When the bound on ``R, S`` is active (singular problems whose infimum needs
-   unbounded Lyapunov matrices) the gamma minimisation is re-solved in the state coordinates that
+   unbounded Lyapunov matrices) and its multipliers predict a relative gain above ``refine_tol``
+   (``beta tr(Z_R + Z_S)``), the gamma minimisation is re-solved in the state coordinates that
    balance the previous ``(R, S)`` (``T^-1 R T^-T = T' S T = Sigma``), up to ``refine`` times.
 4. **Back-off and reconstruction** at ``gamma_b = (1 + backoff) gamma_opt``, in the coordinates
-   balancing ``(R, S)`` and with ``w, z`` normalised by ``gamma_opt`` (target ~1). Fast path: the
+   balancing ``(R, S)`` and with ``w, z`` normalised by ``gamma_opt`` (target ~1). Direct path
+   (no second SDP): ``(a Sigma, a Sigma)``, ``a = 1 + backoff/2``, is feasible at ``a gamma_opt``
+   with a strict coupling; the closed-form reconstruction below from it, accepted when certified
+   and not ill-conditioned (closed-loop decay, controller poles within ``DIRECT_SPEED omega0``). Fast path: the
    projected LMIs strict by a fraction of the back-off with ``[R I; I S] >= c I`` and
    ``min t: R, S <= t I``, then the closed-form Iwasaki-Skelton solution of the bounded-real
    inequality with ``P = [Sigma, (Sigma^2 - I)^1/2; (Sigma^2 - I)^1/2, Sigma]``. Fallback: the
    change-of-variables LMI of Scherer, Gahinet & Chilali (1997), conditioned the same way, with
    the explicit inversion through the balanced factorisation ``V U' = I - Y X`` (SVD). If nothing
-   certifies, the less extreme gamma level is used and the back-off doubled.
+   certifies, the less extreme gamma level is used and the back-off doubled; last, the gamma
+   minimisation is re-solved with a larger strictness margin and reconstructed directly.
 5. **Certificate.** On the original (unscaled, ``D22`` included) plant: closed-loop poles in the open
    left half-plane and ``||T_zw||_inf`` by the Hamiltonian level-set method of
-   :func:`asedesign.lti.hinf_norm` must be ``<= gamma_b (1 + 1e-3)``. Otherwise the result has status
+   :func:`asedesign.lti.hinf_norm` (never below ``sigma_max`` sampled on a frequency grid) must be
+   ``<= gamma_b (1 + 1e-3)``. Otherwise the result has status
    ``CERTIFICATE_FAILED`` and no controller.
 """
 from __future__ import annotations
@@ -52,6 +60,7 @@ __all__ = ["HinfResult", "hinf_lmi", "closed_loop"]
 log = logging.getLogger(__name__)
 
 CERT_RTOL = 1e-3  # certified norm may exceed the reported gamma by at most this fraction
+DIRECT_SPEED = 1e4  # direct-path controllers: poles at most this times the plant's frequency scale
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,6 +100,8 @@ class HinfResult:
         Human-readable summary or failure reason.
     rejected_controller : control.StateSpace or None
         A reconstructed controller that failed its certificate (for diagnosis only; never a design).
+    n_solves : int
+        Number of SDP solves made (gamma minimisation, refinements, back-off solves).
     """
 
     controller: object
@@ -107,6 +118,7 @@ class HinfResult:
     strictness: float = float("nan")
     message: str = ""
     rejected_controller: object = None
+    n_solves: int = 0
 
     def __post_init__(self):
         set_array(self, "closed_loop_poles",
@@ -128,6 +140,7 @@ class HinfResult:
             "solver": self.info.solver,
             "solve_s": self.solve_s,
             "xy_bound": self.xy_bound,
+            "n_solves": self.n_solves,
             "message": self.message,
         }
 
@@ -304,6 +317,26 @@ def _build_lmis(sp: _Scaled, R, S, g, eps: float, delta=None):
     return cons
 
 
+def _point_violation(sp: _Scaled, R, S, g) -> float:
+    """Largest violation of the projected LMIs and the coupling at (R, S, gamma), relative to
+    ``max(1, gamma, ||R||, ||S||)`` (0 when feasible)."""
+    A, B1, B2, C1, C2, D11, D12, D21 = sp.A, sp.B1, sp.B2, sp.C1, sp.C2, sp.D11, sp.D12, sp.D21
+    nw, nz = B1.shape[1], C1.shape[0]
+    NR = _null_basis(np.hstack([B2.T, D12.T]))
+    NS = _null_basis(np.hstack([C2, D21]))
+    M1 = np.block([[A @ R + R @ A.T, R @ C1.T, B1], [C1 @ R, -g * np.eye(nz), D11], [B1.T, D11.T, -g * np.eye(nw)]])
+    M2 = np.block([[A.T @ S + S @ A, S @ B1, C1.T], [B1.T @ S, -g * np.eye(nw), D11.T], [C1, D11, -g * np.eye(nz)]])
+    T1, T2 = sla.block_diag(NR, np.eye(nw)), sla.block_diag(NS, np.eye(nz))
+    e1 = np.linalg.eigvalsh(_sym(T1.T @ M1 @ T1)).max() if T1.shape[1] else 0.0
+    e2 = np.linalg.eigvalsh(_sym(T2.T @ M2 @ T2)).max() if T2.shape[1] else 0.0
+    scale = max(1.0, abs(g), np.linalg.norm(R, 2), np.linalg.norm(S, 2))
+    # coupling, scale-free: [R I; I S] >= 0  <=>  R > 0 and eig(R S) >= 1
+    if np.linalg.eigvalsh(R).min() <= 0:
+        return float("inf")
+    e3 = 1e-2 * (1.0 - float(np.min(np.linalg.eigvals(R @ S).real)))  # 1e-3 below 1 -> 1e-5
+    return max(e1 / scale, e2 / scale, e3, 0.0)
+
+
 def _solve_gamma(sp: _Scaled, *, solver, beta, eps, options):
     import cvxpy as cp
 
@@ -313,12 +346,29 @@ def _solve_gamma(sp: _Scaled, *, solver, beta, eps, options):
     g = cp.Variable()
     I = np.eye(n)
     cons = _build_lmis(sp, R, S, g, eps)
-    cons += [cp.bmat([[R, I], [I, S]]) >> 0, R << beta * I, S << beta * I, g >= 0]
+    bounds = [R << beta * I, S << beta * I]
+    cons += [cp.bmat([[R, I], [I, S]]) >> 0, g >= 0] + bounds
     prob = cp.Problem(cp.Minimize(g), cons)
     info = solve_cvxpy(prob, solver=solver, **options)
     if not info.ok or g.value is None:
-        return info, None, None, None
-    return info, float(g.value), np.asarray(R.value), np.asarray(S.value)
+        return info, None, None, None, float("inf")
+    Rv, Sv, gv = _sym(np.asarray(R.value)), _sym(np.asarray(S.value)), float(g.value)
+    viol = _point_violation(sp, Rv, Sv, gv)
+    if viol > 1e-5:
+        # an "inaccurate" point that violates the LMIs (seen with relaxed tolerances) is no optimum
+        msg = f"solver point violates the LMIs by {viol:.2g} (relative)"
+        log.debug("gamma solve rejected: %s", msg)
+        return (SolveInfo(info.solver, SolverStatus.NUMERICAL_ERROR, info.raw_status, info.iterations, info.solve_s, msg),
+                None, None, None, float("inf"))
+    # sensitivity of the optimum to the bound: d gamma / d log(beta) = -beta tr(Z_R + Z_S) with
+    # Z the multipliers of R, S <= beta I; estimates the gamma still to be gained by a larger bound
+    try:
+        gain = float(beta * sum(np.trace(np.asarray(c.dual_value)) for c in bounds))
+    except (TypeError, ValueError):
+        gain = float("inf")
+    if not np.isfinite(gain):
+        gain = float("inf")
+    return info, float(g.value), np.asarray(R.value), np.asarray(S.value), max(gain, 0.0)
 
 
 def _solve_backoff(sp: _Scaled, gamma_b, *, solver, delta, coupling, options, wk=1.0):
@@ -575,7 +625,9 @@ def hinf_lmi(
     beta: float = 1e4,
     backoff_margin: float = 0.1,
     refine: int = 6,
+    refine_tol: float = 1e-3,
     fast: bool = True,
+    direct: bool = True,
     margin: float = 1e-9,
     balance: bool = True,
     on_failure: str = "raise",
@@ -602,6 +654,12 @@ def hinf_lmi(
     refine : int, optional
         Maximum number of re-solves of the gamma minimisation in balanced coordinates when the
         bound ``beta`` is active.
+    refine_tol : float, optional
+        A re-solve is made only when the multipliers of ``R, S <= beta I`` predict a relative gain
+        in gamma above ``refine_tol``; refinement stops when a re-solve gains less than that.
+    direct : bool, optional
+        Try first the closed-form reconstruction from the gamma-optimal point itself, scaled by
+        ``1 + backoff/2`` (no second SDP); the back-off solves are the fallback.
     fast : bool, optional
         Try first the projected back-off with the closed-form (Iwasaki-Skelton) reconstruction,
         which is much cheaper than the change-of-variables LMI; the latter is the fallback.
@@ -631,6 +689,8 @@ def hinf_lmi(
             raise InputError(name, v, "must be a finite number > 0")
     if not (np.isfinite(gamma_floor) and gamma_floor >= 0):
         raise InputError("gamma_floor", gamma_floor, "must be finite and >= 0")
+    if not (isinstance(refine_tol, (int, float)) and np.isfinite(refine_tol) and refine_tol >= 0):
+        raise InputError("refine_tol", refine_tol, "must be a finite number >= 0")
     if not (np.isfinite(backoff_margin) and 0 < backoff_margin < 1):
         raise InputError("backoff_margin", backoff_margin, "must be in (0, 1)")
     opts = dict(solver_options or {})
@@ -646,7 +706,7 @@ def hinf_lmi(
              cl=float("nan"), poles=np.zeros(0), theta=float("nan"), res=float("nan")):
         info = SolveInfo(info.solver, status, info.raw_status, info.iterations, info.solve_s, msg)
         r = HinfResult(None, gamma_opt, gamma, cl, poles, status, info, binfo,
-                       time.perf_counter() - t_start, n, theta, res, msg, rej)
+                       time.perf_counter() - t_start, n, theta, res, msg, rej, nsolve)
         log.warning("hinf_lmi failed: %s", msg)
         if on_failure == "raise":
             exc = CertificateError(msg) if status is SolverStatus.CERTIFICATE_FAILED else SolverError(msg, info)
@@ -658,30 +718,53 @@ def hinf_lmi(
     # retries on solver failure with a tighter bound; when the bound on R, S is active the
     # problem is re-solved in the coordinates balancing the previous (R, S) (the bound then
     # applies to the balanced Gramian-like values, which extends the search).
-    info, g_opt, R1, S1 = None, None, None, None
+    info, g_opt, R1, S1, gain = None, None, None, None, float("inf")
     sp_g = sp
+    nsolve = 0
     # a numerical failure is retried with a tighter bound, an infeasibility report with a looser one
+    # (Clarabel: a numerical failure is first retried with a relaxed "reduced" gap tolerance: it
+    # stalls near the optimum on some singular plants, e.g. HE5 at a relative gap of 4e-3; the
+    # primal objective is then still an attained LMI value, and the certificate is unchanged)
     b = beta
-    for _ in range(3):
-        info, g_opt, R1, S1 = _solve_gamma(sp_g, solver=solver, beta=b, eps=margin, options=opts)
+    relaxed = dict(reduced_tol_gap_rel=5e-3, reduced_tol_gap_abs=1e-9, reduced_tol_feas=1e-5)
+    opts_g = opts
+    eps_g = margin
+    for _ in range(5):
+        info, g_opt, R1, S1, gain = _solve_gamma(sp_g, solver=solver, beta=b, eps=eps_g, options=opts_g)
+        nsolve += 1
         if g_opt is not None:
             break
-        b = b * 100.0 if info.status is SolverStatus.INFEASIBLE else b * 1e-2
+        if info.status is SolverStatus.INFEASIBLE:
+            b = b * 100.0
+        elif info.message.startswith("solver point violates") and eps_g < 1e-6:
+            eps_g = 1e-6  # "optimal" but R or S not definite (FS, gamma ~ 1e5): a strict margin
+        elif solver.upper() == "CLARABEL" and opts_g is opts:
+            opts_g = {**relaxed, **opts}
+        else:
+            b = b * 1e-2
     levels = []  # (scaled plant, gamma optimum, R, S), best gamma last
     if g_opt is not None:
         levels.append((sp_g, g_opt, R1, S1))
         for _ in range(refine):
+            # re-solve only when the bound is active AND its multipliers say that a larger bound
+            # still gains more than refine_tol (relative) in gamma
             if max(np.linalg.norm(R1, 2), np.linalg.norm(S1, 2)) < 0.5 * b:
+                break
+            if gain <= refine_tol * max(g_opt, gamma_floor):
                 break
             T, _sig = _balancing_transform(R1, S1)
             if T is None:
                 break
             sp_t = _transform(sp_g, T)
-            info2, g2, R2_, S2_ = _solve_gamma(sp_t, solver=solver, beta=b, eps=margin, options=opts)
-            if g2 is None or g2 >= g_opt * (1 - 1e-3):
+            info2, g2, R2_, S2_, gain2 = _solve_gamma(sp_t, solver=solver, beta=b, eps=eps_g, options=opts_g)
+            nsolve += 1
+            if g2 is None or g2 >= g_opt * (1 - 1e-4):
                 break
-            sp_g, info, g_opt, R1, S1 = sp_t, info2, g2, R2_, S2_
+            improved = g_opt - g2
+            sp_g, info, g_opt, R1, S1, gain = sp_t, info2, g2, R2_, S2_, gain2
             levels.append((sp_g, g_opt, R1, S1))
+            if improved < refine_tol * g_opt:
+                break  # diminishing returns
     if g_opt is None:
         reason = {
             SolverStatus.INFEASIBLE: "the H-infinity LMIs are infeasible (no stabilising controller within the bounds)",
@@ -704,7 +787,11 @@ def hinf_lmi(
             last_reason = f"reconstruction failed: {exc}"
             return None
         poles = np.linalg.eigvals(Acl)
-        cl = hinf_norm((Acl, Bcl, Ccl, Dcl)).value if np.max(poles.real) < 0 else float("inf")
+        try:
+            cl = _certified_norm(Acl, Bcl, Ccl, Dcl, poles) if np.max(poles.real) < 0 else float("inf")
+        except np.linalg.LinAlgError as exc:
+            last_reason = f"closed-loop norm evaluation failed: {exc}"
+            return None
         ok = bool(np.isfinite(cl) and cl <= gb * (1.0 + CERT_RTOL))
         if not ok:
             last_reason = (
@@ -712,10 +799,53 @@ def hinf_lmi(
                 if not np.isfinite(cl)
                 else f"certified norm {cl:.6g} > gamma {gb:.6g} (1 + {CERT_RTOL})"
             )
+        log.debug("certificate at gamma_b %.6g: %s (norm %.6g)", gb, "pass" if ok else "fail", cl)
         return (ok, cl, gb, poles, (Ak, Bk, Ck, Dk), dl, tval)
+
+    # a direct-path closed loop must not be slower than the slowest stable open-loop pole (half its
+    # decay rate), nor than 1e-4 of the plant's frequency scale
+    ev_ol = np.linalg.eigvals(A)
+    stable_re = ev_ol.real[ev_ol.real < 0]
+    slow_limit = -min(1e-4 * sp.omega0, 0.5 * float(np.min(np.abs(stable_re)))) if stable_re.size else -1e-4 * sp.omega0
+
+    # ... and its controller poles must stay within DIRECT_SPEED times the plant's frequency scale
+    fast_limit = DIRECT_SPEED * sp.omega0
+
+    def _direct(spb, sp_l, sig, g_l, g0, gb1, gb2, conditioned=True):
+        """Closed-form reconstruction from the gamma-level point itself (no further SDP).
+
+        In the coordinates balancing it, (R, S) = (Sigma, Sigma); (a Sigma, a Sigma) at a gamma_l is
+        feasible for the projected LMIs (congruence diag(sqrt a I, sqrt a I, I / sqrt a)) with
+        [aR I; I aS] > 0 strictly; the controller is built at gamma_b >= a gamma_l.
+        """
+        nonlocal last_reason
+        best_d = None
+        for a, gb in ((1.0, gb1), (1.0 + 0.5 * backoff, gb1), (1.0 + backoff, gb2)):
+            try:
+                cands = _reconstruct_projected(spb, a * np.diag(sig), a * np.diag(sig), gb / g0)
+            except np.linalg.LinAlgError as exc:
+                last_reason = f"reconstruction from the gamma-optimal point failed: {exc}"
+                continue
+            for _res, Om in cands[:2]:
+                c = _certify(Om, sp_l, gb, a * float(np.max(sig)) / g0, margin)
+                if c is not None and c[0]:
+                    speed = float(np.max(np.abs(np.linalg.eigvals(c[4][0])))) if c[4][0].size else 0.0
+                    log.debug("direct a=%.4g: controller speed %.3g rad/s (limit %.3g)", a, speed, fast_limit)
+                    if conditioned and (np.max(c[3].real) > slow_limit or speed > fast_limit):
+                        # certified but ill-conditioned (nearly marginal closed loop, or controller
+                        # poles far beyond the plant's bandwidth): left to the conditioned back-off
+                        last_reason = (f"direct reconstruction ill-conditioned (max Re pole {np.max(c[3].real):.3g},"
+                                       f" controller speed {speed:.3g} rad/s)")
+                        c = (False,) + c[1:]
+                if c is not None and (best_d is None or (c[0] and not best_d[0]) or (c[0] == best_d[0] and c[1] < best_d[1])):
+                    best_d = c
+                if best_d is not None and best_d[0]:
+                    return best_d
+        return best_d
 
     for sp_l, g_l, R_l, S_l in reversed(levels):
         g_l = max(g_l, 0.0)
+        log.debug("reconstruction at the gamma level %.6g", g_l)
         T, _sig = _balancing_transform(R_l, S_l)
         spb = _transform(sp_l, T) if T is not None else sp_l
         g0 = g_l if g_l > 1e3 * gamma_floor and g_l > 0 else 1.0
@@ -731,8 +861,15 @@ def hinf_lmi(
             (gb1, d2, 1e-6, 0.0),
             (gb2, max(backoff_margin * (gb2 - g_l), margin), 1e-6, 0.0),
         ]
+        if direct and T is not None:
+            c = _direct(spb, sp_l, _sig, g_l, g0, gb1, gb2)
+            if c is not None and (best is None or (c[0] and not best[0]) or (c[0] == best[0] and c[1] < best[1])):
+                best = c
+        if best is not None and best[0]:
+            break
         for dl, cpl in ((d1, 1e-3), (d2, 1e-6)) if fast else ():
             # fast path: projected back-off + closed-form reconstruction
+            nsolve += 1
             binfo, pv = _solve_backoff_projected(spb, gb1 / g0, solver=solver, delta=dl / g0, coupling=cpl,
                                                  options=opts)
             if pv is None:
@@ -754,6 +891,7 @@ def hinf_lmi(
         if best is not None and best[0]:
             break
         for gb, dl, cpl, wk in attempts:
+            nsolve += 1
             binfo, vals = _solve_backoff(spb, gb / g0, solver=solver, delta=dl / g0, coupling=cpl,
                                          options=opts, wk=wk)
             if vals is None:
@@ -768,7 +906,11 @@ def hinf_lmi(
                 last_reason = f"reconstruction failed: {exc}"
                 continue
             poles = np.linalg.eigvals(Acl)
-            cl = hinf_norm((Acl, Bcl, Ccl, Dcl)).value if np.max(poles.real) < 0 else float("inf")
+            try:
+                cl = _certified_norm(Acl, Bcl, Ccl, Dcl, poles) if np.max(poles.real) < 0 else float("inf")
+            except np.linalg.LinAlgError as exc:
+                last_reason = f"closed-loop norm evaluation failed: {exc}"
+                continue
             ok = bool(np.isfinite(cl) and cl <= gb * (1.0 + CERT_RTOL))
             cand = (ok, cl, gb, poles, (Ak, Bk, Ck, Dk), dl, theta)
             if best is None or (ok and not best[0]) or (ok == best[0] and cl < best[1]):
@@ -796,6 +938,26 @@ def hinf_lmi(
                 break
         if best is not None and best[0]:
             break
+    if not (best is not None and best[0]) and direct:
+        # last resort: a strictly feasible gamma-level point, the gamma minimisation re-solved with
+        # a larger strictness margin (relative to gamma); gamma_opt stays the optimum found above,
+        # so the delivered bound shows the price
+        for m2 in (1e-6, 1e-4):
+            info3, g3, R3, S3, _g = _solve_gamma(sp_g, solver=solver, beta=b, eps=m2 * max(g_opt, 1.0), options=opts_g)
+            nsolve += 1
+            if g3 is None:
+                continue
+            T3, sig3 = _balancing_transform(R3, S3)
+            if T3 is None:
+                continue
+            g0 = g3 if g3 > 1e3 * gamma_floor and g3 > 0 else 1.0
+            spb = _normalize_gamma(_transform(sp_g, T3), g0)
+            c = _direct(spb, sp_g, sig3, g3, g0, g3 * (1.0 + backoff) + gamma_floor, g3 * (1.0 + 2.0 * backoff) + gamma_floor,
+                        conditioned=False)
+            if c is not None and (best is None or (c[0] and not best[0]) or (c[0] == best[0] and c[1] < best[1])):
+                best = c
+            if best is not None and best[0]:
+                break
     elapsed = time.perf_counter() - t_start
     if best is None:
         return fail(SolverStatus.CERTIFICATE_FAILED, info, last_reason, g_opt, gamma_b, binfo, theta=theta)
@@ -814,7 +976,26 @@ def hinf_lmi(
     msg = f"gamma_opt={g_opt:.6g}, gamma={gamma_b:.6g}, certified ||T_zw||_inf={cl:.6g}, order {Ak.shape[0]}"
     log.info("hinf_lmi: %s (%.2f s)", msg, elapsed)
     return HinfResult(K, g_opt, gamma_b, float(cl), poles, status, info, binfo, elapsed,
-                      Ak.shape[0], float(theta), float(f), msg, None)
+                      Ak.shape[0], float(theta), float(f), msg, None, nsolve)
+
+
+def _certified_norm(A, B, C, D, poles) -> float:
+    """``||T_zw||_inf`` of a stable closed loop: the Hamiltonian level-set value, never below
+    ``sigma_max`` sampled around its peak and on a grid spanning the pole magnitudes (guards the
+    level-set method against ill-conditioned closed loops of near-singular designs)."""
+    from ..lti import freqresp_sigma_max
+
+    h = hinf_norm((A, B, C, D))
+    val = float(h.value)
+    mags = np.abs(poles)
+    lo = max(float(np.min(mags[mags > 0])) if np.any(mags > 0) else 1.0, 1e-12)
+    hi = max(float(np.max(mags)), lo)
+    grid = np.r_[0.0, np.logspace(np.log10(lo) - 2, np.log10(hi) + 1, 120)]
+    pk = float(h.peak_omega) if np.isfinite(h.peak_omega) else 0.0
+    if pk > 0:
+        grid = np.r_[grid, pk * np.logspace(-0.02, 0.02, 21)]
+    sig = freqresp_sigma_max(A, B, C, D, grid)
+    return max(val, float(np.max(sig)))
 
 
 def _parts_to_ss(parts):

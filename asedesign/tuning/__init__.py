@@ -14,7 +14,12 @@
 * :mod:`~asedesign.tuning.tune` -- the IPOPT driver with iterate-by-iterate feasibility
   and an independent verification.
 * :mod:`~asedesign.tuning.casadi_bridge` -- CasADi callbacks with user Jacobians.
+* :mod:`~asedesign.tuning.barrier` -- peak-gain minimisation under the root constraints by
+  an exact-penalty then log-barrier weak-Wolfe BFGS (every barrier iterate feasible).
+* :mod:`~asedesign.tuning.wing` -- issue 10's requirements (a)-(c) on a wing: scenarios,
+  cutting-plane loop, independent verification on the delay module's loop.
 """
+from .barrier import tune_barrier
 from .delayed import (
     DelayedHinf,
     DelaySystem,
@@ -32,6 +37,14 @@ from .nonsmooth import (
 from .sensitivity import cluster_roots, delay_sensitivity, polish_root, root_sensitivity
 from .spectral import RootEvaluator, Scenario
 from .tune import IterateRecord, TuningResult, Verification, tune, verify_design
+from .wing import (
+    WingCheck,
+    WingTuning,
+    WingVerification,
+    check_controller,
+    tune_wing,
+    verify_wing_controller,
+)
 
 __all__ = [
     "DelaySystem",
@@ -44,7 +57,11 @@ __all__ = [
     "Scenario",
     "TuningResult",
     "Verification",
+    "WingCheck",
+    "WingTuning",
+    "WingVerification",
     "bfgs_weak_wolfe",
+    "check_controller",
     "closed_loop",
     "cluster_roots",
     "delay_sensitivity",
@@ -57,5 +74,8 @@ __all__ = [
     "polish_root",
     "root_sensitivity",
     "tune",
+    "tune_barrier",
+    "tune_wing",
     "verify_design",
+    "verify_wing_controller",
 ]

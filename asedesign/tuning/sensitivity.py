@@ -122,11 +122,11 @@ class PolishedRoot:
     root : complex
         The root [1/s].
     residual : float
-        ``sigma_min(T(root)) / (1 + ||A||)`` (relative backward error proxy).
+        Relative residual ``||T v|| / (|lambda| + sum ||A_k|| |e^(-lambda tau_k)|)``.
     iterations : int
         Newton steps taken.
     converged : bool
-        Whether the step size fell below the tolerance.
+        Whether the residual is below the delay module's ``RESIDUAL_TOL``.
     """
 
     root: complex
@@ -136,11 +136,13 @@ class PolishedRoot:
 
 
 def polish_root(A, tau, lam0: complex, *, tol: float = 1e-13, max_iter: int = 50) -> PolishedRoot:
-    """Newton's method on ``det T(lambda) = 0`` from ``lam0``.
+    """Newton-polish an approximate root with the delay module's bordered Newton method.
 
-    The Newton step on the determinant is ``-1 / trace(T^{-1} T')``. Convergence is
-    quadratic at simple roots and linear at multiple ones (where the achievable accuracy
-    is only about ``eps^(1/m)``).
+    A thin wrapper of :func:`asedesign.delay.newton_root` (unknowns ``(v, lambda)``,
+    equations ``T(lambda) v = 0``, ``c^H v = 1``), so that the tuning and the delay module
+    polish roots with one implementation. Convergence is quadratic at simple roots and
+    linear at multiple ones (accuracy about ``eps^(1/m)`` there; clusters are treated by
+    :func:`cluster_roots` instead).
 
     Parameters
     ----------
@@ -155,29 +157,14 @@ def polish_root(A, tau, lam0: complex, *, tol: float = 1e-13, max_iter: int = 50
     Returns
     -------
     PolishedRoot
+        ``residual`` is the delay module's relative residual
+        ``||T v|| / (|lambda| + sum ||A_k|| |e^(-lambda tau_k)|)``.
     """
+    from ..delay.roots import newton_root
+
     A, tau = as_dde(A, tau)
-    lam = complex(lam0)
-    scale = 1.0 + float(np.sum(np.abs(A)))
-    converged = False
-    it = 0
-    for it in range(1, max_iter + 1):
-        T = char_matrix(A, tau, lam)
-        Tp = char_matrix_dlam(A, tau, lam)
-        try:
-            tr = np.trace(np.linalg.solve(T, Tp))
-        except np.linalg.LinAlgError:
-            converged = True  # exactly singular: lam is a root
-            break
-        if tr == 0 or not np.isfinite(tr):
-            break
-        step = -1.0 / tr
-        lam = lam + step
-        if abs(step) <= tol * max(1.0, abs(lam)):
-            converged = True
-            break
-    res = null_vectors(char_matrix(A, tau, lam))[2] / scale
-    return PolishedRoot(lam, res, it, converged)
+    r = newton_root(A, tau, complex(lam0), tol=tol, maxiter=max_iter)
+    return PolishedRoot(complex(r.lam), float(r.residual), int(r.iterations), bool(r.ok))
 
 
 def root_sensitivity(A, tau, lam: complex, dA, *, u=None, v=None) -> np.ndarray:

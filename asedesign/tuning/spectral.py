@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
@@ -73,15 +73,22 @@ class Scenario:
     fd_step: float = 1e-6
     derivative: Callable | None = None
     performance: bool = False
+    _dcache: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
 
     def system(self, p) -> DelaySystem:
         return _as_system(self.build(np.asarray(p, dtype=float)))
 
     def derivatives(self, p) -> list[DelaySystem]:
-        """``d system / d p_i`` for each parameter (a list of :class:`DelaySystem`)."""
+        """``d system / d p_i`` for each parameter (a list of :class:`DelaySystem`).
+
+        For an affine builder the derivatives do not depend on ``p``: they are computed
+        once and cached.
+        """
         p = np.asarray(p, dtype=float)
         if self.derivative is not None:
             return [_as_system(d) for d in self.derivative(p)]
+        if self.affine and self._dcache.get("n") == p.size:
+            return self._dcache["d"]
         base = self.system(p)
         out = []
         for i in range(p.size):
@@ -94,7 +101,16 @@ class Scenario:
                 sp, sm, h2 = self.system(p + e), self.system(p - e), 2.0 * e[i]
             out.append(DelaySystem((sp.A - sm.A) / h2, base.tau, (sp.B - sm.B) / h2,
                                    (sp.C - sm.C) / h2, (sp.D - sm.D) / h2))
+        if self.affine:
+            self._dcache.update(n=p.size, d=out, dA=np.array([d.A for d in out]))
         return out
+
+    def dA(self, p) -> np.ndarray:
+        """``d A_k / d p_i`` as one array of shape ``(n_p, K+1, n, n)`` (cached when affine)."""
+        d = self.derivatives(p)
+        if self.affine and "dA" in self._dcache:
+            return self._dcache["dA"]
+        return np.array([x.A for x in d])
 
 
 def _distinct_indices(r: np.ndarray, m: int) -> np.ndarray:
@@ -160,10 +176,15 @@ class RootEvaluator:
         next full computation, so final designs must be verified (``tune`` does).
     full_every : int
         Period of the full computations when tracking.
+    polish : bool
+        Newton-polish the isolated collocation estimates (:func:`~asedesign.tuning.sensitivity.polish_root`).
+        ``False`` uses the estimates as they are (with the calibrated ``N`` they agree with the
+        polished roots to about ``1e-12`` relative on the seed wing's loops, and polishing was half
+        the cost of an evaluation); clusters are still recomputed from contour moments.
     """
 
     def __init__(self, scenarios: Sequence[Scenario], *, m: int = 3, N=None, roots_fn=None,
-                 cluster_tol: float = 1e-3, track: bool = False, full_every: int = 5):
+                 cluster_tol: float = 1e-3, track: bool = False, full_every: int = 5, polish: bool = True):
         if len(scenarios) == 0:
             raise InputError("scenarios", scenarios, "must contain at least one scenario")
         if int(m) < 1:
@@ -179,6 +200,7 @@ class RootEvaluator:
             from ..delay.roots import rightmost_roots as roots_fn
         self.roots_fn = roots_fn
         self.cluster_tol = float(cluster_tol)
+        self.polish = bool(polish)
         self.track = bool(track)
         self.full_every = max(1, int(full_every))
         self._prev: list | None = None
@@ -220,7 +242,7 @@ class RootEvaluator:
         in_cluster = np.zeros(allr.size, bool)
         for idx in groups:
             in_cluster[idx] = True
-        for j in np.flatnonzero(~in_cluster):
+        for j in np.flatnonzero(~in_cluster) if self.polish else ():
             if allr[j].imag < 0 and np.all(np.isreal(sys.A)):
                 continue
             pr = polish_root(sys.A, sys.tau, allr[j])
@@ -232,7 +254,7 @@ class RootEvaluator:
                 allr[j] = np.conj(allr[k])
         if not groups:
             return allr, cl_grad
-        dA = np.array([d.A for d in sc.derivatives(p)])
+        dA = sc.dA(p)
         for idx in groups:
             cl = allr[idx]
             c = complex(np.mean(cl))
@@ -264,9 +286,10 @@ class RootEvaluator:
         here, so its logger is quietened for a user-supplied ``roots_fn``.
         """
         if self._default_roots and N is not None:
-            from ..delay.roots import collocation_matrix
+            from ..delay.roots import reduced_collocation_matrix
 
-            est = sla.eigvals(collocation_matrix(list(sys.A), list(sys.tau), int(N)),
+            # same eigenvalues as the collocation matrix A_N (eq. 57), size n + N rank(A_1)
+            est = sla.eigvals(reduced_collocation_matrix(list(sys.A), list(sys.tau), int(N)),
                               overwrite_a=True, check_finite=False)
             est = est[np.isfinite(est)]
             est = est[np.argsort(-est.real, kind="stable")][: 2 * self.m + 2]
@@ -357,7 +380,7 @@ class RootEvaluator:
         if need_jac and ev.jac is None:
             rows = []
             for sc, sys, allr, idx, clg in zip(self.scenarios, ev.systems, ev.all_roots, ev.sel, ev.cl_grads):
-                dA = np.array([d.A for d in sc.derivatives(p)])
+                dA = sc.dA(p)
                 for j in idx:
                     j = int(j)
                     if j in clg:
