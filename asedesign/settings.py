@@ -43,6 +43,10 @@ default equal to the seed paper's choice (or ours, where the paper is silent: do
     tune_rounds = 3            # cutting-plane rounds (violated check scenarios added)
     tune_time_limit = 0        # [s] optional wall-time cap of the tuning optimiser; 0 = none (the default:
                                # the iteration budget alone decides, so results do not depend on machine load)
+    tune_method = "epigraph"   # "epigraph" (SQP on the local peaks alone, the default: ~45 s on the seed wing),
+                               # "barrier" (penalty + log-barrier BFGS) or "barrier+epigraph" (barrier, then
+                               # the SQP with the critical delays constrained: meets (c) too, ~165 s)
+    tune_epigraph_iter = 300   # outer iterations of the epigraph SQP per cutting-plane round
 """
 from __future__ import annotations
 
@@ -190,6 +194,8 @@ class DesignSettings:
     tune_hinf_factor: float = 1.2
     tune_rounds: int = 3
     tune_time_limit: float = 0.0
+    tune_method: str = "epigraph"
+    tune_epigraph_iter: int = 300
 
 
 _DESIGN_DEFAULTS = {
@@ -212,6 +218,8 @@ _DESIGN_DEFAULTS = {
     "tune_hinf_factor": 1.2,
     "tune_rounds": 3,
     "tune_time_limit": 0.0,
+    "tune_method": "epigraph",
+    "tune_epigraph_iter": 300,
 }
 
 
@@ -234,6 +242,8 @@ def design_settings(problem: Problem) -> DesignSettings:
         raise InputError("design.tune_margin", margin, "must be >= 0 [1/s]")
     if g["synthesis"] not in ("lmi", "riccati"):
         raise InputError("design.synthesis", g["synthesis"], 'must be "lmi" (cvxpy/Clarabel) or "riccati" (control.hinfsyn)')
+    if g["tune_method"] not in ("barrier", "barrier+epigraph", "epigraph"):
+        raise InputError("design.tune_method", g["tune_method"], 'must be "barrier", "barrier+epigraph" or "epigraph"')
     if not isinstance(g["tune"], bool):
         raise InputError("design.tune", g["tune"], "must be true or false")
     return DesignSettings(
@@ -245,6 +255,8 @@ def design_settings(problem: Problem) -> DesignSettings:
         tune_hinf_factor=_positive("design.tune_hinf_factor", g["tune_hinf_factor"]),
         tune_rounds=_integer("design.tune_rounds", g["tune_rounds"], minimum=1),
         tune_time_limit=_time_limit(g["tune_time_limit"]),
+        tune_method=g["tune_method"],
+        tune_epigraph_iter=_integer("design.tune_epigraph_iter", g["tune_epigraph_iter"], minimum=1),
         speed=_positive("design.speed", g["speed"]),
         delay=delay,
         pade_order=order,

@@ -56,6 +56,8 @@ def main(argv=None):
     ap.add_argument("--no-wing", action="store_true", help="skip the seed-wing section")
     ap.add_argument("--wing-only", action="store_true", help="only the seed-wing section")
     ap.add_argument("--orders", type=int, nargs="*", default=[2, 3, 4, 5], help="orders of the (a) scan")
+    ap.add_argument("--tune-method", default=None, choices=["barrier", "barrier+epigraph", "epigraph"],
+                    help="optimiser of the seed-wing tuning (default: [design] tune_method)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     lines = ["# Tuning benchmark", "",
@@ -246,8 +248,10 @@ def wing_section(args) -> list[str]:
     grid = speeds
     it = d.tune_max_iter
     t = time.perf_counter()
+    method = args.tune_method or d.tune_method
     wt = tune_wing(plants, (Kr.A, Kr.B, Kr.C), design_speed=d.speed, tau_d=tau_d, required=req, delta=d.tune_margin,
-                   max_rounds=d.tune_rounds, max_iter=it, penalty_iter=it, time_limit=d.tune_time_limit or None)
+                   max_rounds=d.tune_rounds, max_iter=it, penalty_iter=it, time_limit=d.tune_time_limit or None,
+                   method=method, epigraph_iter=d.tune_epigraph_iter)
     t_tune = time.perf_counter() - t
     Kt = control.ss(*wt.controller)
     ver = verify_wing_controller(system, act, Kt, rho=rho, tau_d=tau_d, speeds=grid, margin_speeds=sorted(req))
@@ -257,7 +261,8 @@ def wing_section(args) -> list[str]:
     lines = ["## Seed wing (issue 10 requirements)", "",
              f"Design chain up to the delay stage: {t_chain:.1f} s (GAF/RFA cache in results/.cache). Start: the "
              f"{Kr.nstates}-state weighted-balanced-truncation controller. Settings of `[design]`: tune_margin = "
-             f"{d.tune_margin}, tune_max_iter = {it}, tune_rounds = {d.tune_rounds}, tune_time_limit = {d.tune_time_limit} s.",
+             f"{d.tune_margin}, tune_max_iter = {it}, tune_rounds = {d.tune_rounds}, tune_time_limit = {d.tune_time_limit} s, method = {method}, "
+             f"tune_epigraph_iter = {d.tune_epigraph_iter}.",
              "", f"**Tuning time: {t_tune:.1f} s** (goal <= 120 s). Rounds:", ""]
     for k, r in enumerate(wt.rounds):
         lines.append(f"- round {k}: {r['n_scenarios']} scenarios, {r['message']}, peak {r['peak']:.4f}, "

@@ -488,7 +488,8 @@ def _tuning_stage(run: DesignRun, problem, design, progress, total: int, *, gen_
         it = design.tune_max_iter
         w = tune_wing(plants, (np.asarray(Kr.A), np.asarray(Kr.B), np.asarray(Kr.C)), design_speed=design.speed,
                       tau_d=tau_d, required=req, delta=design.tune_margin, max_rounds=design.tune_rounds,
-                      max_iter=it, penalty_iter=it, time_limit=design.tune_time_limit or None)
+                      max_iter=it, penalty_iter=it, time_limit=design.tune_time_limit or None,
+                      method=design.tune_method, epigraph_iter=design.tune_epigraph_iter)
         res = w.result
         Ac, Bc, Cc, Dc = w.controller
         Kt = control.ss(Ac, Bc, Cc, Dc)
@@ -501,7 +502,9 @@ def _tuning_stage(run: DesignRun, problem, design, progress, total: int, *, gen_
         h_full = float(delayed_hinf(closed_loop(plants[float(design.speed)], K.A, K.B, K.C, K.D, tau_d), n_grid=3000).value)
         h_t = float(w.check.hinf)
         S["tuning"] = {
-            "order": int(np.asarray(Ac).shape[0]), "method": "penalty + log-barrier weak-Wolfe BFGS, cutting planes",
+            "order": int(np.asarray(Ac).shape[0]), "method": {"barrier": "penalty + log-barrier weak-Wolfe BFGS, cutting planes",
+                       "barrier+epigraph": "penalty + log-barrier BFGS, then epigraph SQP on the local peaks, cutting planes",
+                       "epigraph": "epigraph SQP on the local peaks (trust region), cutting planes"}[design.tune_method],
             "status": res.info.status.value, "raw_status": res.info.raw_status, "message": res.info.message,
             "iterations": res.info.iterations, "feasible": bool(res.feasible),
             "verification_passed": bool(res.verification.passed),

@@ -16,6 +16,8 @@
 * :mod:`~asedesign.tuning.casadi_bridge` -- CasADi callbacks with user Jacobians.
 * :mod:`~asedesign.tuning.barrier` -- peak-gain minimisation under the root constraints by
   an exact-penalty then log-barrier weak-Wolfe BFGS (every barrier iterate feasible).
+* :mod:`~asedesign.tuning.epigraph` -- the same problem as a trust-region SQP on the epigraph
+  of the local peaks (each peak a constraint), optionally with critical-delay constraints.
 * :mod:`~asedesign.tuning.wing` -- issue 10's requirements (a)-(c) on a wing: scenarios,
   cutting-plane loop, independent verification on the delay module's loop.
 """
@@ -27,6 +29,7 @@ from .delayed import (
     delayed_hinf,
     grid_gains,
 )
+from .epigraph import EpigraphResult, local_peaks, tune_epigraph
 from .fixed_order import DelayedPlant, ModalParametrization, closed_loop, make_scenarios
 from .nonsmooth import (
     NonsmoothResult,
@@ -50,6 +53,7 @@ __all__ = [
     "DelaySystem",
     "DelayedHinf",
     "DelayedPlant",
+    "EpigraphResult",
     "IterateRecord",
     "ModalParametrization",
     "NonsmoothResult",
@@ -69,12 +73,14 @@ __all__ = [
     "delayed_hinf",
     "gradient_sampling",
     "grid_gains",
+    "local_peaks",
     "make_scenarios",
     "minimize_nonsmooth",
     "polish_root",
     "root_sensitivity",
     "tune",
     "tune_barrier",
+    "tune_epigraph",
     "tune_wing",
     "verify_design",
     "verify_wing_controller",

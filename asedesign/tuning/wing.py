@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import InputError
 from .barrier import tune_barrier
 from .delayed import delayed_hinf
+from .epigraph import tune_epigraph
 from .fixed_order import DelayedPlant, ModalParametrization, closed_loop
 from .spectral import Scenario
 from .tune import TuningResult
@@ -147,6 +148,10 @@ def tune_wing(
     feedthrough: bool = False,
     full_interval: bool = True,
     penalty_minimise: bool = False,
+    method: str = "barrier",
+    epigraph_iter: int = 300,
+    margin_factors: Sequence[float] | None = None,
+    epigraph_margins: bool = True,
 ) -> WingTuning:
     """Tune a fixed-order controller for requirements (a)-(c) (see the module docstring).
 
@@ -180,6 +185,18 @@ def tune_wing(
         Tune a feedthrough ``D_c`` as well (default ``D_c = 0``).
     penalty_minimise : bool
         See :func:`~asedesign.tuning.barrier.tune_barrier`.
+    method : {"barrier", "barrier+epigraph", "epigraph"}
+        Optimiser of each round: the penalty/log-barrier BFGS (default); the same followed by the
+        epigraph SQP of :func:`~asedesign.tuning.epigraph.tune_epigraph` from its result (kept if
+        feasible with a lower peak); or the epigraph SQP alone (e.g. from an already tuned controller).
+    epigraph_iter : int
+        Outer iterations of the epigraph SQP per round.
+    margin_factors : sequence of float, optional
+        Margin delays sampled as scenarios at ``factor x tau_req`` (default ``(tau_factor,)``; with
+        ``method="epigraph"`` none: that method constrains ``tau_c >= tau_req`` directly).
+    epigraph_margins : bool
+        Give the epigraph SQP the constraints ``tau_c(V) >= tau_req(V)`` (``margin_min`` of
+        :func:`~asedesign.tuning.epigraph.tune_epigraph`); ``False``: only the sampled delays.
     full_interval : bool
         Make ``(V, 0)`` and ``(V, tau_d)`` active at the margin speeds from the start (default);
         ``False``: only ``(V, tau_factor tau_req)``, the others enter as cuts when violated.
@@ -196,6 +213,8 @@ def tune_wing(
             raise InputError("required", V, "every margin speed must be one of the plant speeds")
     if not tau_d > 0:
         raise InputError("tau_d", tau_d, "must be > 0 [s]")
+    if method not in ("barrier", "barrier+epigraph", "epigraph"):
+        raise InputError("method", method, "must be 'barrier', 'barrier+epigraph' or 'epigraph'")
     Ac, Bc, Cc = controller[:3]
     Dc = controller[3] if len(controller) > 3 and feedthrough else None
     par, p = ModalParametrization.from_controller(Ac, Bc, Cc, Dc, feedthrough=feedthrough)
@@ -209,8 +228,11 @@ def tune_wing(
         return True
 
     add(design_speed, tau_d, delta, True)
+    if margin_factors is None:  # the epigraph SQP constrains tau_c >= tau_req itself (margin_min)
+        margin_factors = () if method == "epigraph" else (tau_factor,)
     for V, tr in sorted(required.items()):
-        add(V, tau_factor * tr, delta_margin)
+        for fct in margin_factors:
+            add(V, float(fct) * tr, delta_margin)
         if full_interval:
             add(V, tau_d, delta)
             add(V, 0.0, delta)
@@ -227,13 +249,26 @@ def tune_wing(
         scs = [Scenario(lambda q, P=plants[V], t=tau: closed_loop(P, *par.matrices(q), t),
                         name=f"V={V:g}|tau={tau:.4g}", affine=True, performance=perf) for V, tau, _, perf in cases]
         left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
-        if fix_only:  # out of time with new cuts: one feasibility round (penalty until feasible, 1 barrier step)
+        # critical-delay constraints of the epigraph SQP: one scenario per margin speed (its A0, A1)
+        mmin = ({next(j for j, c in enumerate(cases) if c[0] == float(V)): float(tr) for V, tr in required.items()}
+                if epigraph_margins else None)
+        jumps: dict = {}
+        if method == "epigraph":
+            res, ep = tune_epigraph(scs, p, delta=[c[2] for c in cases], m=2, max_iter=epigraph_iter, margin_min=mmin)
+            jumps = ep.margin_jumps
+        elif fix_only:  # out of time with new cuts: one feasibility round (penalty until feasible, 1 barrier step)
             res = tune_barrier(scs, p, delta=[c[2] for c in cases], m=2, mu=mu[:1], max_iter=1,
                                penalty_iter=penalty_iter, polish=False)
         else:
             res = tune_barrier(scs, p, delta=[c[2] for c in cases], m=2, mu=mu, max_iter=max_iter,
                                penalty_iter=penalty_iter, time_limit=left, penalty_minimise=penalty_minimise,
                                polish=False)
+        if method == "barrier+epigraph" and res.feasible:
+            re_, ep = tune_epigraph(scs, res.p, delta=[c[2] for c in cases], m=2, max_iter=epigraph_iter,
+                                    margin_min=mmin)
+            jumps = ep.margin_jumps
+            if re_.feasible and re_.objective < res.objective:
+                res = re_
         if res.feasible:
             p = res.p
         chk = check_controller(plants, par.matrices(p), tau_d=tau_d, design_speed=design_speed, required=required)
@@ -241,6 +276,10 @@ def tune_wing(
         for V, a in chk.abscissa_tau_d.items():
             if a >= 0 and add(V, tau_d, delta):
                 added.append(f"V={V:g}|tau={tau_d:.4g}")
+        for j, tj in jumps.items():  # discontinuities of tau_c met by the epigraph SQP: sample those delays
+            V = cases[j][0]
+            if 0 < tj < float(required[V]) and add(V, tj, delta_margin):
+                added.append(f"V={V:g}|tau={tj:.4g}")
         for V, tc in chk.critical_delay_s.items():
             tr = float(required[V])
             if tc >= tr:
