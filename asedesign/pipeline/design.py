@@ -518,8 +518,8 @@ def _tuning_stage(run: DesignRun, problem, design, progress, total: int, *, gen_
             "required_critical_delay_s": {f"{V:g}": t for V, t in req.items()},
             "abscissa_at_tau_d": ab,
             "requirements": {
-                "a_stable_at_tau_d": bool(all(a < 0 for a in ab.values())),
-                "b_critical_delay": bool(all(tca[V] >= t for V, t in req.items())),
+                "a_stable_at_tau_d": ver.stable,
+                "b_critical_delay": ver.margins_ok(req),
                 "c_hinf_within_factor": bool(h_t <= design.tune_hinf_factor * gamma),
                 "c_bound": design.tune_hinf_factor * gamma,
             },

@@ -29,7 +29,7 @@ from ..errors import InputError
 from .barrier import tune_barrier
 from .delayed import delayed_hinf
 from .epigraph import tune_epigraph
-from .fixed_order import DelayedPlant, ModalParametrization, closed_loop
+from .fixed_order import ModalParametrization, closed_loop
 from .spectral import Scenario
 from .tune import TuningResult
 
@@ -53,18 +53,22 @@ class WingCheck:
         ``{V: tau_req}`` [s].
     hinf : float
         Exact-delay peak gain at ``(V_d, tau_d)`` on a 3000-point grid plus refinement.
-    stable : bool
-        (a) holds.
-    margins_ok : bool
-        (b) holds.
     """
 
     abscissa_tau_d: dict
     critical_delay_s: dict
     required_s: dict
     hinf: float
-    stable: bool
-    margins_ok: bool
+
+    @property
+    def stable(self) -> bool:
+        """(a) holds."""
+        return bool(all(a < 0 for a in self.abscissa_tau_d.values()))
+
+    @property
+    def margins_ok(self) -> bool:
+        """(b) holds."""
+        return bool(all(tc >= self.required_s[V] for V, tc in self.critical_delay_s.items()))
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,10 +108,6 @@ class WingTuning:
     solve_s: float
 
 
-def _loop(plant: DelayedPlant, ctrl, tau: float):
-    return closed_loop(plant, *ctrl, tau)
-
-
 def check_controller(plants: Mapping, controller, *, tau_d: float, design_speed: float, required: Mapping,
                      n_grid: int = 3000) -> WingCheck:
     """Requirements (a)-(c) of ``controller = (Ac, Bc, Cc, Dc)`` on ``plants = {V: DelayedPlant}``."""
@@ -115,19 +115,17 @@ def check_controller(plants: Mapping, controller, *, tau_d: float, design_speed:
 
     ab = {}
     for V in sorted(plants):
-        cl = _loop(plants[V], controller, tau_d)
+        cl = closed_loop(plants[V], *controller, tau_d)
         ab[float(V)] = float(rightmost_roots(list(cl.A), list(cl.tau), count=4).spectral_abscissa)
     tc = {}
     for V in sorted(required):
-        cl = _loop(plants[V], controller, tau_d)
+        cl = closed_loop(plants[V], *controller, tau_d)
         tmax = max(0.2, 3 * float(required[V]))
         cd = critical_delays(cl.A[0], cl.A[1], tau_max=tmax)
         tc[float(V)] = float(cd.delay_margin)
-    cl = _loop(plants[design_speed], controller, tau_d)
+    cl = closed_loop(plants[design_speed], *controller, tau_d)
     h = delayed_hinf(cl, n_grid=n_grid).value if ab[float(design_speed)] < 0 else np.inf
-    return WingCheck(ab, tc, {float(V): float(t) for V, t in required.items()}, float(h),
-                     bool(all(a < 0 for a in ab.values())),
-                     bool(all(tc[V] >= required[V] for V in tc)))
+    return WingCheck(ab, tc, {float(V): float(t) for V, t in required.items()}, float(h))
 
 
 def tune_wing(
@@ -253,18 +251,19 @@ def tune_wing(
         mmin = ({next(j for j, c in enumerate(cases) if c[0] == float(V)): float(tr) for V, tr in required.items()}
                 if epigraph_margins else None)
         jumps: dict = {}
+        deltas = [c[2] for c in cases]
         if method == "epigraph":
-            res, ep = tune_epigraph(scs, p, delta=[c[2] for c in cases], m=2, max_iter=epigraph_iter, margin_min=mmin)
+            res, ep = tune_epigraph(scs, p, delta=deltas, m=2, max_iter=epigraph_iter, margin_min=mmin)
             jumps = ep.margin_jumps
         elif fix_only:  # out of time with new cuts: one feasibility round (penalty until feasible, 1 barrier step)
-            res = tune_barrier(scs, p, delta=[c[2] for c in cases], m=2, mu=mu[:1], max_iter=1,
+            res = tune_barrier(scs, p, delta=deltas, m=2, mu=mu[:1], max_iter=1,
                                penalty_iter=penalty_iter, polish=False)
         else:
-            res = tune_barrier(scs, p, delta=[c[2] for c in cases], m=2, mu=mu, max_iter=max_iter,
+            res = tune_barrier(scs, p, delta=deltas, m=2, mu=mu, max_iter=max_iter,
                                penalty_iter=penalty_iter, time_limit=left, penalty_minimise=penalty_minimise,
                                polish=False)
         if method == "barrier+epigraph" and res.feasible:
-            re_, ep = tune_epigraph(scs, res.p, delta=[c[2] for c in cases], m=2, max_iter=epigraph_iter,
+            re_, ep = tune_epigraph(scs, res.p, delta=deltas, m=2, max_iter=epigraph_iter,
                                     margin_min=mmin)
             jumps = ep.margin_jumps
             if re_.feasible and re_.objective < res.objective:
