@@ -590,12 +590,10 @@ def _cached_tuning(run: DesignRun, problem, design, progress, total: int, cache:
             run.objects["controller_tuned"] = control.ss(got["A"], got["B"], got["C"], got["D"])
         return
     _tuning_stage(run, problem, design, progress, total, gen_plain=gen_plain)
-    path = run.out_dir / "controller_tuned.npz"
-    if "tuning" not in S or not path.is_file():
+    Kt = run.objects.get("controller_tuned")
+    if "tuning" not in S or Kt is None:
         return
-    with np.load(path, allow_pickle=False) as z:
-        mats = {k: z[k] for k in ("A", "B", "C", "D")}
-    run.objects.setdefault("controller_tuned", control.ss(mats["A"], mats["B"], mats["C"], mats["D"]))
+    mats = {k: np.asarray(getattr(Kt, k), dtype=float) for k in ("A", "B", "C", "D")}
     S["tuning"].setdefault("cached", False)
     if cache is not None:
         note = run.stages[-1].note if run.stages else ""
@@ -606,19 +604,14 @@ def _cached_tuning(run: DesignRun, problem, design, progress, total: int, cache:
 
 def _tuning_figures(run: DesignRun, problem, design, *, figures: bool = True) -> None:
     """Before / after tuning: spectral abscissa on a speed x delay grid and critical delays."""
-    import control
 
     from .figures import delay_abscissa_grid, tuning_comparison_figure
 
     S, T = run.summary, run.summary["tuning"]
     Kt = run.objects.get("controller_tuned")
-    if Kt is None:
-        path = run.out_dir / "controller_tuned.npz"
-        if not path.is_file():
-            log.warning("no tuned controller (run.objects['controller_tuned'] or %s): no before/after figure", path)
-            return
-        with np.load(path, allow_pickle=False) as z:
-            Kt = control.ss(z["A"], z["B"], z["C"], z["D"])
+    if Kt is None:  # set by the tuning stage, computed or from the cache
+        log.warning("no tuned controller: no before/after figure")
+        return
     Kr = run.objects["controller_reduced"]
     speeds = sorted(set(design.delay_speeds) | set(design.tune_speeds) | {design.speed})
     tcs = [float(t) for d in (T.get("critical_delay_s", {}), T.get("critical_delay_before_s", {}))
