@@ -43,10 +43,13 @@ default equal to the seed paper's choice (or ours, where the paper is silent: do
     tune_rounds = 3            # cutting-plane rounds (violated check scenarios added)
     tune_time_limit = 0        # [s] optional wall-time cap of the tuning optimiser; 0 = none (the default:
                                # the iteration budget alone decides, so results do not depend on machine load)
-    tune_method = "epigraph"   # "epigraph" (SQP on the local peaks alone, the default: ~45 s on the seed wing),
+    tune_method = "epigraph"   # "epigraph" (SQP on the local peaks alone, the default: ~55 s on the seed wing),
                                # "barrier" (penalty + log-barrier BFGS) or "barrier+epigraph" (barrier, then
-                               # the SQP with the critical delays constrained: meets (c) too, ~165 s)
+                               # the SQP)
     tune_epigraph_iter = 300   # outer iterations of the epigraph SQP per cutting-plane round
+    tune_margin_model = "interval"  # how the SQP sees (b): "interval" (max over tau <= tau_req of Re lambda,
+                               # one smooth row per local maximum over the delay) or "critical_delay"
+                               # (tau_c >= tau_req; tau_c jumps where a root branch grazes the axis)
 """
 from __future__ import annotations
 
@@ -196,6 +199,7 @@ class DesignSettings:
     tune_time_limit: float = 0.0
     tune_method: str = "epigraph"
     tune_epigraph_iter: int = 300
+    tune_margin_model: str = "interval"
 
 
 _DESIGN_DEFAULTS = {
@@ -220,6 +224,7 @@ _DESIGN_DEFAULTS = {
     "tune_time_limit": 0.0,
     "tune_method": "epigraph",
     "tune_epigraph_iter": 300,
+    "tune_margin_model": "interval",
 }
 
 
@@ -242,6 +247,8 @@ def design_settings(problem: Problem) -> DesignSettings:
         raise InputError("design.tune_margin", margin, "must be >= 0 [1/s]")
     if g["synthesis"] not in ("lmi", "riccati"):
         raise InputError("design.synthesis", g["synthesis"], 'must be "lmi" (cvxpy/Clarabel) or "riccati" (control.hinfsyn)')
+    if g["tune_margin_model"] not in ("interval", "critical_delay"):
+        raise InputError("design.tune_margin_model", g["tune_margin_model"], 'must be "interval" or "critical_delay"')
     if g["tune_method"] not in ("barrier", "barrier+epigraph", "epigraph"):
         raise InputError("design.tune_method", g["tune_method"], 'must be "barrier", "barrier+epigraph" or "epigraph"')
     if not isinstance(g["tune"], bool):
@@ -257,6 +264,7 @@ def design_settings(problem: Problem) -> DesignSettings:
         tune_time_limit=_time_limit(g["tune_time_limit"]),
         tune_method=g["tune_method"],
         tune_epigraph_iter=_integer("design.tune_epigraph_iter", g["tune_epigraph_iter"], minimum=1),
+        tune_margin_model=g["tune_margin_model"],
         speed=_positive("design.speed", g["speed"]),
         delay=delay,
         pade_order=order,

@@ -251,7 +251,7 @@ def wing_section(args) -> list[str]:
     method = args.tune_method or d.tune_method
     wt = tune_wing(plants, (Kr.A, Kr.B, Kr.C), design_speed=d.speed, tau_d=tau_d, required=req, delta=d.tune_margin,
                    max_rounds=d.tune_rounds, max_iter=it, penalty_iter=it, time_limit=d.tune_time_limit or None,
-                   method=method, epigraph_iter=d.tune_epigraph_iter)
+                   method=method, epigraph_iter=d.tune_epigraph_iter, margin_model=d.tune_margin_model)
     t_tune = time.perf_counter() - t
     Kt = control.ss(*wt.controller)
     ver = verify_wing_controller(system, act, Kt, rho=rho, tau_d=tau_d, speeds=grid, margin_speeds=sorted(req))

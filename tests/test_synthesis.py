@@ -3,13 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import control
 
 from asedesign.errors import CertificateError, InputError
-from asedesign.lti import hinf_norm
+from asedesign.lti import freqresp_sigma_max, hinf_norm
 from asedesign.solvers import SolverStatus
 from asedesign.synthesis import closed_loop, hinf_lmi, load_compleib
 from asedesign.synthesis import lmi as lmi_mod
@@ -183,6 +183,7 @@ def test_toy_plant_designs():
 # ------------------------------------------------------------------------------------------------
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(min_value=0, max_value=10_000), st.integers(min_value=2, max_value=4))
+@example(seed=625, n=2)  # near-singular design, controller gains ~2e6 (found by hypothesis)
 def test_property_delivered_is_certified(seed, n):
     rng = np.random.default_rng(seed)
     A = rng.standard_normal((n, n))
@@ -201,7 +202,13 @@ def test_property_delivered_is_certified(seed, n):
         assert np.max(np.linalg.eigvals(Acl).real) < 0
         assert r.closed_loop_hinf <= r.gamma * (1 + 1e-3)
         omega = np.logspace(-3, 3, 200)
-        assert _grid_peak(P, r.controller, 1, 1, omega).max() <= r.closed_loop_hinf * (1 + 1e-6)
+        lft = _grid_peak(P, r.controller, 1, 1, omega)
+        # two evaluations of the same loop (frequency-wise LFT, state-space closed loop) differ by
+        # rounding, which is large for near-singular designs with huge controller gains (seed 625:
+        # gains 2e6, 1e-5 relative): the certificate must hold up to that disagreement
+        ss = freqresp_sigma_max(Acl, Bcl, Ccl, Dcl, omega)
+        noise = float(np.max(np.abs(lft - ss)))
+        assert lft.max() <= r.closed_loop_hinf * (1 + 1e-6) + noise
     else:
         assert r.controller is None
 

@@ -85,6 +85,24 @@ def test_epigraph_critical_delay_constraints_hold_when_active(feasible_start):
     assert free.objective <= res.objective < start.objective
 
 
+def test_epigraph_delay_interval_constraints_hold_when_active(feasible_start):
+    plants, _, par, start, scs = feasible_start
+    req = {0: 0.80, 2: 0.84}  # stability on [0, tau_hi] of plant "fast" (scenario 0) and "slow" (2)
+    free, _ = tune_epigraph(scs, start.p, delta=0.2, m=2, max_iter=25)
+    assert critical_delays(*closed_loop(plants[0], *par.matrices(free.p), 1.0).A).delay_margin < req[0]
+    res, ep = tune_epigraph(scs, start.p, delta=0.2, m=2, max_iter=25, interval_max=req, interval_delta=0.01)
+    assert res.feasible and res.verification.passed
+    for j, P in ((0, plants[0]), (2, plants[1])):  # independent: crossing method on the rebuilt loop
+        A = closed_loop(P, *par.matrices(res.p), 1.0).A
+        assert critical_delays(A[0], A[1]).delay_margin > req[j]
+        assert rightmost_roots([A[0], A[1]], [0.0, req[j]], count=4).spectral_abscissa <= -0.01 + 1e-9
+        pk = ep.interval_peaks[j]  # the end point's maxima over the delay, all within the bound
+        assert np.all(pk.values <= -0.01 + 1e-9) and np.all((pk.tau >= 0) & (pk.tau <= req[j]))
+    assert free.objective <= res.objective < start.objective
+    with pytest.raises(InputError, match="interval_max"):
+        tune_epigraph(scs, start.p, delta=0.2, interval_max={9: 0.5})
+
+
 def test_epigraph_rejects_bad_input(feasible_start):
     _, _, _, start, scs = feasible_start
     with pytest.raises(InputError, match="scenarios"):

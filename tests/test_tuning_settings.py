@@ -17,7 +17,7 @@ def test_tuning_defaults_and_overrides():
     assert d.tune_margin_factor == 1.5 and d.tune_hinf_factor == 1.2 and d.tune_rounds == 3
     assert min(d.tune_check_speeds) > 0 and max(d.tune_check_speeds) == 25.0
     assert d.tune_delays[0] == d.delay
-    assert d.tune_method == "epigraph" and d.tune_epigraph_iter == 300
+    assert d.tune_method == "epigraph" and d.tune_epigraph_iter == 300 and d.tune_margin_model == "interval"
     assert d.tune_time_limit == 0.0  # no wall-time cap by default: the result must not depend on machine load
     d = _design("tune_check_speeds = [5, 10]\ntune_margin_factor = 1.3\ntune_time_limit = 30\ntune_max_iter = 3")
     assert d.tune_check_speeds == (5.0, 10.0) and d.tune_margin_factor == 1.3 and d.tune_time_limit == 30.0
@@ -36,6 +36,7 @@ def test_tuning_defaults_and_overrides():
     ("tune_margin = -0.1", "design.tune_margin"),
     ('tune_method = "ipopt"', "design.tune_method"),
     ("tune_epigraph_iter = 0", "design.tune_epigraph_iter"),
+    ('tune_margin_model = "tau_c"', "design.tune_margin_model"),
 ])
 def test_bad_tuning_keys_are_refused_by_name(extra, key):
     with pytest.raises(InputError) as e:

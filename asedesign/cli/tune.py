@@ -4,7 +4,7 @@ from __future__ import annotations
 from ._stage import add_common, dump, run_until
 
 NAME = "tune"
-HELP = "fixed-order controller optimisation (CasADi/IPOPT) with exact-delay spectral-abscissa constraints"
+HELP = "fixed-order controller optimisation with exact-delay spectral-abscissa constraints ([design] tune_method)"
 
 
 def add_arguments(parser) -> None:

@@ -21,6 +21,7 @@ Public functions: :func:`rightmost_roots`, :func:`characteristic_matrix`,
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections.abc import Sequence
@@ -40,6 +41,7 @@ __all__ = [
     "characteristic_matrix_derivative",
     "chebyshev_nodes",
     "collocation_matrix",
+    "low_rank_factors",
     "reduced_collocation_matrix",
     "newton_root",
     "rightmost_roots",
@@ -307,7 +309,27 @@ def _factor(Ak: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u[:, :r] * sv[:r], vh[:r, :]
 
 
-def reduced_collocation_matrix(A, tau, N: int) -> np.ndarray:
+def low_rank_factors(A, tau) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``A_k = U_k V_k`` (rank-revealing SVD) of the delayed matrices, for :func:`reduced_collocation_matrix`.
+
+    Compute once when the same matrices are used at several delays or degrees.
+    """
+    d = _dde(A, tau)
+    return [_factor(np.asarray(Ak)) for Ak in d.A[1:]]
+
+
+@functools.lru_cache(maxsize=256)
+def _reduced_structure(N: int, tau: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``D_r``, ``d_c`` and the Lagrange rows ``L`` of the reduced matrix (cached, read-only)."""
+    theta, w, D = _cheb_diff(N, max(tau))
+    L = np.array([_lagrange_row(theta, w, -tk) for tk in tau])
+    out = (np.ascontiguousarray(D[1:, 1:]), np.ascontiguousarray(D[1:, 0]), L)
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+def reduced_collocation_matrix(A, tau, N: int, *, factors=None) -> np.ndarray:
     """A matrix with the eigenvalues of ``A_N`` (eq. 57) of size ``n + N sum_k rank(A_k)``.
 
     Eliminating block rows ``1..N`` of ``A_N f = lam f`` gives
@@ -321,17 +343,22 @@ def reduced_collocation_matrix(A, tau, N: int) -> np.ndarray:
 
     For eq. (47) ``rank(A_1)`` is at most the number of actuators, so the matrix is much
     smaller than ``n (N + 1)``; for full-rank ``A_k`` it has the size of ``A_N``.
+
+    ``factors`` (from :func:`low_rank_factors` of the same matrices) skips the SVDs.
     """
     d = _dde(A, tau)
     if d.tau_max == 0.0:
         return np.sum(d.A, axis=0)
     N = _check_N(N)
-    theta, w, D = _cheb_diff(N, d.tau_max)
     n = d.nstates
-    Dr, dc = D[1:, 1:], D[1:, 0]
-    L = np.array([_lagrange_row(theta, w, -tk) for tk in d.tau])
+    Dr, dc, L = _reduced_structure(N, tuple(float(t) for t in d.tau))
     top = np.tensordot(L[:, 0], d.A, axes=1)
-    facs = [_factor(np.asarray(Ak)) for Ak in d.A[1:]]
+    if factors is None:
+        facs = [_factor(np.asarray(Ak)) for Ak in d.A[1:]]
+    else:
+        facs = list(factors)
+        if len(facs) != d.A.shape[0] - 1 or any(U.shape[0] != n or V.shape[1] != n for U, V in facs):
+            raise InputError("factors", len(facs), f"must hold one (U, V) pair per delayed matrix ({d.A.shape[0] - 1})")
     sizes = [V.shape[0] * N for _, V in facs]
     m = n + sum(sizes)
     M = np.zeros((m, m), dtype=np.result_type(d.A.dtype, float))
@@ -563,7 +590,7 @@ class _Polished:
     ok: bool
 
 
-def newton_root(A, tau, lam0, *, v0=None, tol=1e-15, maxiter=40, real=False) -> _Polished:
+def newton_root(A, tau, lam0, *, v0=None, tol=1e-15, maxiter=40, real=False, norms=None) -> _Polished:
     """Polish an approximate root by Newton's method on the bordered system.
 
     Unknowns ``(v, lam)``; equations ``T(lam) v = 0`` and ``c^H v = 1`` with ``c`` the
@@ -582,6 +609,9 @@ def newton_root(A, tau, lam0, *, v0=None, tol=1e-15, maxiter=40, real=False) -> 
         Stop when the relative Newton step is below ``tol``.
     real : bool
         Iterate in real arithmetic (for a real root of a real DDE).
+    norms : array_like, optional
+        ``||A_k||_2`` of the merged matrices (for the residual scale; computed if not given --
+        pass them when polishing many roots of one DDE).
 
     Returns
     -------
@@ -589,7 +619,12 @@ def newton_root(A, tau, lam0, *, v0=None, tol=1e-15, maxiter=40, real=False) -> 
     ``||T(lam) v|| / (|lam| + sum ||A_k|| |exp(-lam tau_k)|)``), ``iterations``, ``ok``.
     """
     d = _dde(A, tau)
-    norms = np.array([np.linalg.norm(a, 2) for a in d.A])
+    if norms is None:
+        norms = np.array([np.linalg.norm(a, 2) for a in d.A])
+    else:
+        norms = np.asarray(norms, dtype=float).ravel()
+        if norms.shape != (d.A.shape[0],):
+            raise InputError("norms", norms, f"must hold one 2-norm per merged matrix ({d.A.shape[0]})")
     return _newton(d.A, d.tau, norms, complex(lam0), v0=v0, tol=tol, maxiter=maxiter, real=real)
 
 

@@ -489,7 +489,8 @@ def _tuning_stage(run: DesignRun, problem, design, progress, total: int, *, gen_
         w = tune_wing(plants, (np.asarray(Kr.A), np.asarray(Kr.B), np.asarray(Kr.C)), design_speed=design.speed,
                       tau_d=tau_d, required=req, delta=design.tune_margin, max_rounds=design.tune_rounds,
                       max_iter=it, penalty_iter=it, time_limit=design.tune_time_limit or None,
-                      method=design.tune_method, epigraph_iter=design.tune_epigraph_iter)
+                      method=design.tune_method, epigraph_iter=design.tune_epigraph_iter,
+                      margin_model=design.tune_margin_model)
         res = w.result
         Ac, Bc, Cc, Dc = w.controller
         Kt = control.ss(Ac, Bc, Cc, Dc)

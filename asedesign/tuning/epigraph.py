@@ -38,6 +38,18 @@ Each outer iteration (a trust-region SQP, sequential linearised QP):
    feasible); otherwise ``Delta`` is halved. Every trial point is recorded (phase ``"epigraph"``
    if accepted, ``"epigraph-rejected"`` otherwise) with its peak and feasibility.
 
+Options on top of this scheme (all on by default where noted):
+
+* ``interval_max``: stability on whole delay intervals as smooth rows, one per local maximum of
+  ``Re lambda`` over the delay (:mod:`asedesign.tuning.interval`), the Lipschitz form of
+  requirement (b) (``margin_min`` constrains ``tau_c`` instead, which is discontinuous where a
+  root branch grazes the imaginary axis);
+* second-order correction (``soc``, default on): a rejected trial step is re-solved once with the
+  constraint values at the trial point before the radius shrinks (the phase of such a step is
+  ``"epigraph-soc"``);
+* flat bands (``band_ratio``, default 0.97): the grid frequencies within 3 % of the largest gain
+  are peak rows too, so that a local maximum rising anywhere in a flat band is in the model.
+
 It stops when ``Delta < min_radius``, the predicted decrease is below ``tol`` or after
 ``max_iter`` iterations (iteration-bounded: no wall-time cap decides the result). The returned
 point is the best feasible iterate; the final QP's multipliers (``TuningResult.info.message``
@@ -56,6 +68,7 @@ from scipy.optimize import minimize_scalar
 from ..errors import InputError
 from ..solvers import SolveInfo, SolverStatus, solve_cvxpy
 from .delayed import default_grid, delayed_freqresp, delayed_hinf, grid_gains
+from .interval import DelayIntervalPeaks
 from .spectral import RootEvaluator, Scenario
 from .tune import IterateRecord, TuningResult, _Margins, verify_design
 
@@ -65,8 +78,13 @@ log = logging.getLogger(__name__)
 
 
 def local_peaks(sys, roots=None, *, n_grid: int = 300, n_peaks: int = 6, peak_ratio: float = 0.6,
-                xtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+                xtol: float = 1e-9, band_ratio: float | None = None, n_band: int = 24) -> tuple[np.ndarray, np.ndarray]:
     """Refined local maxima of ``sigma_max G(j w)`` within ``peak_ratio`` of the largest.
+
+    With ``band_ratio`` the grid frequencies where ``sigma_max >= band_ratio x`` the largest
+    (at most ``n_band`` of them, largest first) are returned too, after the refined maxima: where
+    the gain is nearly flat over a band, a small change of the parameters raises a new local
+    maximum anywhere in it, which a model built on the current maxima alone does not see.
 
     Returns
     -------
@@ -98,7 +116,13 @@ def local_peaks(sys, roots=None, *, n_grid: int = 300, n_peaks: int = 6, peak_ra
             om.append(float(w[i]))
             sg.append(float(s[i]))
     order = np.argsort(-np.asarray(sg))
-    return np.asarray(om)[order], np.asarray(sg)[order]
+    om, sg = np.asarray(om)[order], np.asarray(sg)[order]
+    if band_ratio is None:
+        return om, sg
+    smax = max(float(s.max()), float(sg.max()))
+    band = [i for i in np.argsort(-s) if s[i] >= band_ratio * smax]
+    band = [i for i in band if np.min(np.abs(om - w[i])) > 1e-6 * max(1.0, float(w[i]))][: int(n_band)]
+    return np.concatenate([om, w[band]]), np.concatenate([sg, s[band]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +151,8 @@ class EpigraphResult:
         ``{scenario index: tau}``: critical delays [s] of rejected trial points where ``tau_c`` fell
         far below its linearisation (a discontinuity: a root branch nearly tangent to the imaginary
         axis at ``tau``); :func:`~asedesign.tuning.wing.tune_wing` samples those delays as cuts.
+    interval_peaks : dict
+        ``{scenario index: IntervalPeaks}`` of the ``interval_max`` scenarios at the end point.
     """
 
     peak_omega: np.ndarray
@@ -138,6 +164,7 @@ class EpigraphResult:
     critical_delay_s: dict
     margin_multipliers: dict
     margin_jumps: dict
+    interval_peaks: dict
 
 
 def _qp(sig, G, c, J, theta, B, radius, rho):
@@ -183,6 +210,12 @@ def tune_epigraph(
     margin_every: int = 10,
     margin_backoff: float = 2e-3,
     restarts: int = 2,
+    interval_max: Mapping | None = None,
+    interval_delta: float = 0.005,
+    interval_grid: int = 21,
+    interval_backoff: float | None = None,
+    soc: bool = True,
+    band_ratio: float | None = 0.97,
 ) -> tuple[TuningResult, EpigraphResult]:
     """Trust-region SQP on the epigraph of the local peaks (see the module docstring).
 
@@ -211,8 +244,9 @@ def tune_epigraph(
         Acceptance: actual merit decrease ``>= eta x`` predicted.
     tol : float
         Stop when the predicted decrease is below this.
-    n_grid, n_peaks, peak_ratio
-        Peak search (:func:`local_peaks`).
+    n_grid, n_peaks, peak_ratio, band_ratio
+        Peak search (:func:`local_peaks`): the refined local maxima and the grid frequencies within
+        ``band_ratio`` of the largest gain (``None``: the maxima only) are the peak rows of the QP.
     margin_min : mapping, optional
         ``{scenario index: tau_req [s]}``: constraints ``1 - tau_c(p) / tau_req <= 0`` on the first
         critical delay of those (single-delay) scenarios' loops (crossing method,
@@ -225,6 +259,23 @@ def tune_epigraph(
         radius and ``B = 1e-2 I`` (the curvature model may be what stalls at a kink).
     margin_backoff : float
         Linearised margin constraints ask for ``1 - tau_c / tau_req <= -margin_backoff``.
+    interval_max : mapping, optional
+        ``{scenario index: tau_hi [s]}``: stability on the whole delay interval ``[0, tau_hi]`` of
+        those (single-delay) scenarios' loops as the Lipschitz constraints
+        ``max_{tau <= tau_hi} Re lambda(p, tau) <= -interval_delta``, one row per local maximum
+        over the delay (:class:`~asedesign.tuning.interval.DelayIntervalPeaks`; the smooth
+        alternative to ``margin_min``, whose ``tau_c(p)`` jumps where a branch is nearly tangent
+        to the imaginary axis).
+    interval_delta : float
+        Decay rate required on the delay intervals [1/s].
+    interval_grid : int
+        Delay grid points of each interval.
+    soc : bool
+        Second-order correction: when a trial step is rejected (infeasible or too little merit
+        decrease), re-solve the QP once with the constraint values at the trial point
+        (``c(x_trial) - J z`` in place of ``c(x)``) and try that step before shrinking the radius.
+    interval_backoff : float, optional
+        Linearised interval rows ask for ``c <= -interval_backoff x interval_delta`` (default ``backoff``).
 
     Returns
     -------
@@ -254,7 +305,17 @@ def tune_epigraph(
     mkeys = sorted(mm)
     mfun = {j: _Margins(ev, [j], 3.0 * mm[j]) for j in mkeys}
     mstate = {"val": np.zeros(len(mkeys)), "watch": set(mkeys)}
-    theta = np.concatenate([backoff * drows, np.full(len(mkeys), margin_backoff)])
+    ikeys = sorted(int(j) for j in (interval_max or {}))
+    for j in ikeys:
+        if not (0 <= j < S) or not float(interval_max[j]) > 0:
+            raise InputError("interval_max", {j: interval_max[j]}, f"keys must be scenario indices < {S}, values > 0 [s]")
+    if not interval_delta >= 0:
+        raise InputError("interval_delta", interval_delta, "must be >= 0 [1/s]")
+    ifun = {j: DelayIntervalPeaks(scenarios[j], float(interval_max[j]), n_tau=interval_grid) for j in ikeys}
+    ni = sum(2 * f.n_peaks for f in ifun.values())
+    ib = backoff if interval_backoff is None else float(interval_backoff)
+    theta = np.concatenate([backoff * drows, np.full(ni, ib * interval_delta), np.full(len(mkeys), margin_backoff)])
+    nri = nr + ni  # root rows, interval rows, then margin rows
 
     def margin_rows(x, full):
         val = mstate["val"].copy()
@@ -269,9 +330,27 @@ def tune_epigraph(
             mstate["watch"] = {j for q, j in enumerate(mkeys) if 1.0 - val[q] < margin_watch}
         return val, jac_m
 
+    icache: dict = {}  # recent points' interval maxima (the BFGS update needs the old point's)
+
+    def interval_rows(x, previous=None):
+        if not ikeys:
+            return np.zeros(0), np.zeros((0, x.size)), {}
+        key = x.tobytes()
+        pk = icache.pop(key, None) or {j: ifun[j](x) for j in ikeys}
+        icache[key] = pk  # most recent last
+        while len(icache) > 4:
+            icache.pop(next(iter(icache)))
+        cv = np.concatenate([pk[j].values + interval_delta for j in ikeys])
+        if previous is None:
+            return cv, np.vstack([pk[j].jacobian for j in ikeys]), pk
+        return cv, np.vstack([ifun[j].at(x, previous[j]) for j in ikeys]), pk
+
     def point(x, need_grad=True, full=False):
         vals, jac = ev.values_and_jacobian(x)
         c = vals + drows
+        if ikeys:
+            ci, ji, _ = interval_rows(x)
+            c, jac = np.concatenate([c, ci]), np.vstack([jac, ji])
         if mkeys:
             cm, jm = margin_rows(x, full)
             c, jac = np.concatenate([c, cm]), np.vstack([jac, jm])
@@ -281,7 +360,7 @@ def tune_epigraph(
                 return c, jac, np.inf, None, None, None, None
             sysj = ev.systems(x)[j]
             om, sg = local_peaks(sysj, ev._evaluate(x, False).all_roots[j], n_grid=n_grid, n_peaks=n_peaks,
-                                 peak_ratio=peak_ratio)
+                                 peak_ratio=peak_ratio, band_ratio=band_ratio)
             om_all.append(om)
             sg_all.append(sg)
             own.append(np.full(om.size, j))
@@ -314,7 +393,7 @@ def tune_epigraph(
     Delta = float(radius)
     status, raw = SolverStatus.MAX_ITERATIONS, "max_iter"
     duals = (np.zeros(sg.size), np.zeros(c.size))
-    n_acc = n_restart = 0
+    n_acc = n_restart = n_soc = 0
     jumps: dict = {}
     for k in range(1, int(max_iter) + 1):
         Gs, Js = G * scale, jac * scale
@@ -338,17 +417,40 @@ def tune_epigraph(
         if why == ":infeasible" and mkeys:
             # a margin row far above its linear prediction: tau_c(p) jumped (a root branch tangent to
             # the imaginary axis below tau_req); the caller may sample that delay as a root constraint
-            lin = c[nr:] + (jac[nr:] * scale) @ z
+            lin = c[nri:] + (jac[nri:] * scale) @ z
             for q, j in enumerate(mkeys):
-                if c2[nr + q] > 0 and c2[nr + q] - lin[q] > 0.02:
-                    jumps[j] = mm[j] * (1.0 - float(c2[nr + q]))
+                if c2[nri + q] > 0 and c2[nri + q] - lin[q] > 0.02:
+                    jumps[j] = mm[j] * (1.0 - float(c2[nri + q]))
+        if not ok:
+            log.debug("epigraph %d rejected%s: pred %.3g, actual %.3g (peak %.6g -> %.6g, model t %.6g), "
+                      "max c %.3g -> %.3g (model %.3g)", k, why, pred, phi - merit(peak2, c2), peak, peak2, tq,
+                      float(np.max(c)), float(np.max(c2)), float(np.max(c + Js @ z)))
         records.append(IterateRecord("epigraph" if ok else "epigraph-rejected" + why, k, peak2,
                                      float(np.max(c2[:nr] - drows)), feas2))
+        if not ok and soc and why in (":infeasible", ":merit"):
+            # second-order correction: the constraint curvature along z (interval maxima, roots) is
+            # what the linearisation missed; re-solve with the rows' values at the trial point
+            q2 = _qp(sg, Gs, c2 - Js @ z, Js, theta, Bm, Delta, rho)
+            if q2 is not None:
+                xs = p + scale * q2[0]
+                t2 = point(xs)
+                fs = bool(np.all(t2[0] <= 0))
+                if np.isfinite(t2[2]) and (fs or not feas) and phi - merit(t2[2], t2[0]) >= eta * pred:
+                    z, x, ok, why = q2[0], xs, True, ""
+                    c2, jac2, peak2, om2, sg2, G2, own2 = t2
+                    feas2 = fs
+                    n_soc += 1
+                records.append(IterateRecord("epigraph-soc" if ok else "epigraph-soc-rejected", k, t2[2],
+                                             float(np.max(t2[0][:nr] - drows)), fs))
         at_edge = np.max(np.abs(z)) >= 0.99 * Delta
         if ok:
             # damped BFGS on the Lagrangian (scaled variables), multipliers of this QP
             gl_old = mu_pk @ Gs + mu_rt @ Js
-            gl_new = mu_pk @ (peak_grads_at(x, om, own) * scale) + mu_rt @ (jac2 * scale)
+            jac_new = jac2
+            if ikeys:  # interval rows at the old maxima's delays (same active set as the QP)
+                ji_old = interval_rows(x, interval_rows(p)[2])[1]
+                jac_new = np.vstack([jac2[:nr], ji_old, jac2[nri:]])
+            gl_new = mu_pk @ (peak_grads_at(x, om, own) * scale) + mu_rt @ (jac_new * scale)
             sv, yv = z, gl_new - gl_old
             Bs = Bm @ sv
             sBs = float(sv @ Bs)
@@ -389,7 +491,8 @@ def tune_epigraph(
         hv[j] = delayed_hinf(ev.systems(p)[j], roots=ev._evaluate(p, False).all_roots[j], n_grid=n_grid, n_peaks=8).value
     if not feasible:
         status, raw = SolverStatus.INFEASIBLE, "infeasible"
-    msg = (f"epigraph SQP: {raw} after {len(records) - 1} trial steps ({n_acc} accepted, {n_restart} restarts), "
+    msg = (f"epigraph SQP: {raw} after {len(records) - 1} trial steps ({n_acc} accepted, {n_soc} by second-order "
+           f"correction, {n_restart} restarts), "
            f"radius {Delta:.3g}, "
            f"{om.size} peaks, active peak multipliers {np.round(duals[0], 3).tolist()}")
     info = SolveInfo("epigraph-sqp", status, raw, len(records) - 1, time.perf_counter() - t0, msg)
@@ -400,6 +503,7 @@ def tune_epigraph(
     res = TuningResult(p, float(np.nanmax(hv)), vals.max(axis=1), hv, feasible, tuple(records), info, None, ver,
                        list(ev.N), ev.n_evals, time.perf_counter() - t0)
     ep = EpigraphResult(om, sg, duals[0], duals[1][:nr].reshape(S, ev.m), vals + dl[:, None], Delta,
-                        {j: mm[j] * (1.0 - c[nr + q]) for q, j in enumerate(mkeys)},
-                        {j: float(duals[1][nr + q]) for q, j in enumerate(mkeys)}, dict(jumps))
+                        {j: mm[j] * (1.0 - c[nri + q]) for q, j in enumerate(mkeys)},
+                        {j: float(duals[1][nri + q]) for q, j in enumerate(mkeys)}, dict(jumps),
+                        {j: ifun[j](p) for j in ikeys})
     return res, ep

@@ -150,6 +150,8 @@ def tune_wing(
     epigraph_iter: int = 300,
     margin_factors: Sequence[float] | None = None,
     epigraph_margins: bool = True,
+    margin_model: str = "interval",
+    interval_grid: int = 21,
 ) -> WingTuning:
     """Tune a fixed-order controller for requirements (a)-(c) (see the module docstring).
 
@@ -193,8 +195,16 @@ def tune_wing(
         Margin delays sampled as scenarios at ``factor x tau_req`` (default ``(tau_factor,)``; with
         ``method="epigraph"`` none: that method constrains ``tau_c >= tau_req`` directly).
     epigraph_margins : bool
-        Give the epigraph SQP the constraints ``tau_c(V) >= tau_req(V)`` (``margin_min`` of
-        :func:`~asedesign.tuning.epigraph.tune_epigraph`); ``False``: only the sampled delays.
+        Give the epigraph SQP requirement (b) as constraints (see ``margin_model``); ``False``:
+        only the sampled delays.
+    margin_model : {"interval", "critical_delay"}
+        How the epigraph SQP sees (b): ``"interval"`` (default) as
+        ``max_{tau <= tau_req} Re lambda <= -delta_margin``, one smooth row per local maximum over
+        the delay (``interval_max`` of :func:`~asedesign.tuning.epigraph.tune_epigraph`);
+        ``"critical_delay"`` as ``tau_c(V) >= tau_req(V)`` (``margin_min``; ``tau_c(p)`` jumps where
+        a root branch is nearly tangent to the imaginary axis, which stalls the SQP).
+    interval_grid : int
+        Delay grid points of each interval (``margin_model="interval"``).
     full_interval : bool
         Make ``(V, 0)`` and ``(V, tau_d)`` active at the margin speeds from the start (default);
         ``False``: only ``(V, tau_factor tau_req)``, the others enter as cuts when violated.
@@ -211,6 +221,8 @@ def tune_wing(
             raise InputError("required", V, "every margin speed must be one of the plant speeds")
     if not tau_d > 0:
         raise InputError("tau_d", tau_d, "must be > 0 [s]")
+    if margin_model not in ("interval", "critical_delay"):
+        raise InputError("margin_model", margin_model, "must be 'interval' or 'critical_delay'")
     if method not in ("barrier", "barrier+epigraph", "epigraph"):
         raise InputError("method", method, "must be 'barrier', 'barrier+epigraph' or 'epigraph'")
     Ac, Bc, Cc = controller[:3]
@@ -247,13 +259,16 @@ def tune_wing(
         scs = [Scenario(lambda q, P=plants[V], t=tau: closed_loop(P, *par.matrices(q), t),
                         name=f"V={V:g}|tau={tau:.4g}", affine=True, performance=perf) for V, tau, _, perf in cases]
         left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
-        # critical-delay constraints of the epigraph SQP: one scenario per margin speed (its A0, A1)
-        mmin = ({next(j for j, c in enumerate(cases) if c[0] == float(V)): float(tr) for V, tr in required.items()}
-                if epigraph_margins else None)
+        # (b) for the epigraph SQP: one scenario per margin speed (its A0, A1)
+        bj = ({next(j for j, c in enumerate(cases) if c[0] == float(V)): float(tr) for V, tr in required.items()}
+              if epigraph_margins else {})
+        mmin = bj if margin_model == "critical_delay" else None
+        ekw = dict(margin_min=mmin, interval_max=bj if margin_model == "interval" else None,
+                   interval_delta=delta_margin, interval_grid=interval_grid)
         jumps: dict = {}
         deltas = [c[2] for c in cases]
         if method == "epigraph":
-            res, ep = tune_epigraph(scs, p, delta=deltas, m=2, max_iter=epigraph_iter, margin_min=mmin)
+            res, ep = tune_epigraph(scs, p, delta=deltas, m=2, max_iter=epigraph_iter, **ekw)
             jumps = ep.margin_jumps
         elif fix_only:  # out of time with new cuts: one feasibility round (penalty until feasible, 1 barrier step)
             res = tune_barrier(scs, p, delta=deltas, m=2, mu=mu[:1], max_iter=1,
@@ -263,8 +278,7 @@ def tune_wing(
                                penalty_iter=penalty_iter, time_limit=left, penalty_minimise=penalty_minimise,
                                polish=False)
         if method == "barrier+epigraph" and res.feasible:
-            re_, ep = tune_epigraph(scs, res.p, delta=deltas, m=2, max_iter=epigraph_iter,
-                                    margin_min=mmin)
+            re_, ep = tune_epigraph(scs, res.p, delta=deltas, m=2, max_iter=epigraph_iter, **ekw)
             jumps = ep.margin_jumps
             if re_.feasible and re_.objective < res.objective:
                 res = re_
