@@ -55,14 +55,16 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="skip the far-start O2 runs")
     ap.add_argument("--no-wing", action="store_true", help="skip the seed-wing section")
     ap.add_argument("--wing-only", action="store_true", help="only the seed-wing section")
-    ap.add_argument("--orders", type=int, nargs="*", default=[2, 3, 4, 5], help="orders of the (a) scan")
+    ap.add_argument("--orders", type=int, nargs="*", default=[1, 2, 3, 4, 5], help="orders of the (a) scan")
     ap.add_argument("--tune-method", default=None, choices=["barrier", "barrier+epigraph", "epigraph"],
                     help="optimiser of the seed-wing tuning (default: [design] tune_method)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = ["# Tuning benchmark", "",
-             f"Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} with OMP/OPENBLAS threads = 1 on a shared "
-             "2-core machine (~8 concurrent engineers: timings are inflated by contention).", ""]
+             f"Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} with OMP/OPENBLAS threads = "
+             f"{os.environ.get('OMP_NUM_THREADS', 'unset')} on {os.cpu_count()} cores; load average at start "
+             f"{load:.1f} (other jobs running inflate the times).", ""]
 
     dt, res = float("nan"), None
     if not args.wing_only:

@@ -126,3 +126,21 @@ def test_O2_optimum_from_far_start_needs_sampling_restart():
     r = minimize_nonsmooth(ev.abscissa, [0.05, 0.3], bfgs_options={"tol": 1e-10, "max_iter": 300})
     assert r.f <= first.f
     assert abs(r.x[0] - kp_s) < 1e-4 and abs(r.x[1] - kd_s) < 1e-4
+
+
+def test_minimize_nonsmooth_stops_at_its_time_limit():
+    import time
+
+    def slow_abs(x):  # |x1| + |x2|, a kink at 0, each evaluation >= 1 ms
+        time.sleep(0.001)
+        return float(np.sum(np.abs(x))), np.sign(x)
+
+    t = time.perf_counter()
+    r = minimize_nonsmooth(slow_abs, np.array([3.0, -2.0]), rounds=50, time_limit=0.2,
+                           bfgs_options={"max_iter": 10_000, "tol": 0.0},
+                           sampling_options={"max_iter": 10_000, "tol": 0.0, "eps_min": 0.0})
+    assert time.perf_counter() - t < 2.0  # not the 10 000-iteration budget
+    assert r.info.raw_status == "time_limit" and r.info.status.value == "max_iterations"
+    assert r.f == pytest.approx(float(np.sum(np.abs(r.x)))) and r.f < 5.0  # best iterate, lower than the start
+    with pytest.raises(InputError, match="time_limit"):
+        minimize_nonsmooth(slow_abs, np.zeros(2), time_limit=-1.0)

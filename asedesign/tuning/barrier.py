@@ -219,7 +219,9 @@ def tune_barrier(
                 i = int(np.argmax(c))
                 return float(c[i]), jac[i].copy()
 
-            r = minimize_nonsmooth(f_ab, p, rounds=3, bfgs_options={"f_target": -margin, "max_iter": 200})
+            left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
+            r = minimize_nonsmooth(f_ab, p, rounds=3, bfgs_options={"f_target": -margin, "max_iter": 200},
+                                   time_limit=left)
             stab_info = r.info
             p = r.x
             for k, x in enumerate(r.iterates):

@@ -352,6 +352,7 @@ def minimize_nonsmooth(
     bfgs_options: dict | None = None,
     sampling_options: dict | None = None,
     ftol: float = 1e-12,
+    time_limit: float | None = None,
 ) -> NonsmoothResult:
     """BFGS (weak Wolfe) with gradient-sampling restarts, in the spirit of HANSO.
 
@@ -361,6 +362,9 @@ def minimize_nonsmooth(
     a sampling radius of ``1e-2 (1 + ||x||)`` and BFGS is restarted from where it ends,
     until a round improves ``f`` by less than ``ftol (1 + |f|)``.
 
+    With ``time_limit`` [s] the phase running when it is reached stops at its next iterate
+    (status ``MAX_ITERATIONS``, raw status ``"time_limit"``; the best iterate is returned).
+
     Returns
     -------
     NonsmoothResult
@@ -369,6 +373,39 @@ def minimize_nonsmooth(
     t0 = time.perf_counter()
     bo = dict(bfgs_options or {})
     so = dict(sampling_options or {})
+    if time_limit is not None:
+        if not time_limit >= 0:
+            raise InputError("time_limit", time_limit, "must be >= 0 [s]")
+        seen: dict = {}
+
+        def timed(user):
+            def cb(k, xk, fk):
+                if "f" not in seen or fk < seen["f"]:
+                    seen.update(f=float(fk), x=np.array(xk, dtype=float))
+                if user is not None:
+                    user(k, xk, fk)
+                if time.perf_counter() - t0 > time_limit:
+                    raise _OutOfTime
+            return cb
+
+        bo["callback"] = timed(bo.get("callback"))
+        so["callback"] = timed(so.get("callback"))
+        try:
+            return _hanso(fun, x0, rounds, bo, so, ftol, t0)
+        except _OutOfTime:
+            x = seen.get("x", np.array(x0, dtype=float).ravel())
+            f = float(fun(x)[0])
+            info = SolveInfo("hanso", SolverStatus.MAX_ITERATIONS, "time_limit", None, time.perf_counter() - t0,
+                             f"time_limit after {time.perf_counter() - t0:.1f} s")
+            return NonsmoothResult(x, f, np.nan, 0, np.array([f]), x[None, :], info)
+    return _hanso(fun, x0, rounds, bo, so, ftol, t0)
+
+
+class _OutOfTime(Exception):
+    pass
+
+
+def _hanso(fun, x0, rounds, bo, so, ftol, t0) -> NonsmoothResult:
     x = np.array(x0, dtype=float).ravel()
     phases: list[str] = []
     best: NonsmoothResult | None = None
