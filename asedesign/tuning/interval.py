@@ -268,7 +268,7 @@ class DelayIntervalPeaks:
             found.append((hit[1].real, hit[0], hit[1]))
         if not found:  # every branch failed to track: the grid's rightmost root
             i = int(np.argmax(alpha))
-            found.append((alpha[i], float(g[i]), grid[i][0][0]))
+            found.append((alpha[i], float(g[i]), complex(grid[i][0])))
         found.sort(key=lambda f: -f[0])
         found = found[: self.n_peaks]
         sel_tau, sel_root = [], []
@@ -276,7 +276,8 @@ class DelayIntervalPeaks:
             # the next distinct root at the same delay is a row too: where two roots have (nearly)
             # equal real parts the maximum is not differentiable, each root is (the m = 2 rule)
             lam2 = lam_best
-            for est in self._grid_roots(A, t_best):
+            on_grid = np.flatnonzero(g == t_best)
+            for est in (grid[int(on_grid[0])] if on_grid.size else self._grid_roots(A, t_best)):
                 if abs(est - lam_best) > 1e-3 * (1.0 + abs(lam_best)):
                     pol2 = self._track(A, t_best, est)
                     lam2 = est if pol2 is None else pol2.lam
