@@ -77,6 +77,7 @@ def test_tuning_reports_status_and_verification(coarse_run):
     assert T["order"] == 5 and T["status"] in {"optimal", "optimal_inaccurate", "max_iterations", "failed",
                                                "numerical_error", "infeasible"}
     assert set(T["critical_delay_s"]) == {"20", "21", "22", "23"}
+    assert T["margin_model"] == "interval"  # the default way the SQP sees (b)
 
 
 @pytest.mark.slow  # three commands, each running the chain up to its stage (about 25 s)

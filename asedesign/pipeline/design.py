@@ -506,6 +506,7 @@ def _tuning_stage(run: DesignRun, problem, design, progress, total: int, *, gen_
             "order": int(np.asarray(Ac).shape[0]), "method": {"barrier": "penalty + log-barrier weak-Wolfe BFGS, cutting planes",
                        "barrier+epigraph": "penalty + log-barrier BFGS, then epigraph SQP on the local peaks, cutting planes",
                        "epigraph": "epigraph SQP on the local peaks (trust region), cutting planes"}[design.tune_method],
+            "margin_model": (design.tune_margin_model if design.tune_method != "barrier" else "sampled delays"),
             "status": res.info.status.value, "raw_status": res.info.raw_status, "message": res.info.message,
             "iterations": res.info.iterations, "feasible": bool(res.feasible),
             "verification_passed": bool(res.verification.passed),
