@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 try:
@@ -206,13 +206,16 @@ def test_beam_properties_direct():
 
 @settings(max_examples=60, deadline=None)
 @given(a=st.floats(0.0, 1.2), b=st.floats(0.0, 1.2), c=st.floats(0.0, 1.2), d=st.floats(0.0, 1.2))
+@example(a=0.0, b=0.5 + 1e-13, c=0.5, d=1.0)  # touching within the tolerance: accepted
+@example(a=0.0, b=0.5 + 1e-9, c=0.5, d=1.0)  # a real overlap: refused
 def test_property_surface_spans(seed_dict, a, b, c, d):
     """Inner [a, b] and outer [c, d] trailing-edge spans: accepted exactly when the rules hold."""
     dd = copy.deepcopy(seed_dict)
     dd["surfaces"]["TEI"].update(y_start=a, y_end=b)
     dd["surfaces"]["TEO"].update(y_start=c, y_end=d)
     # keep the leading-edge surfaces out of the way of the hinge-order rule (hinges differ anyway)
-    valid = (0 <= a < 1.2) and (a < b <= 1.2) and (0 <= c < 1.2) and (c < d <= 1.2) and b <= c
+    # the parser lets surfaces on one edge touch within 1e-12 x semispan (rounding of shared edges)
+    valid = (0 <= a < 1.2) and (a < b <= 1.2) and (0 <= c < 1.2) and (c < d <= 1.2) and b <= c + 1e-12 * 1.2
     if valid:
         p = parse_problem(dd)
         assert p.surface("TEI").span == pytest.approx(b - a)
