@@ -41,3 +41,20 @@ def refdir() -> Path:
             pytest.fail("reference data ../shared/reference not found (set ASEDESIGN_REFERENCE)")
         pytest.skip("reference data ../shared/reference not found")
     return d
+
+
+@pytest.fixture(scope="module")
+def synthetic_problem():
+    """The tuning tests' synthetic case: 2 flutter-like plants x 2 delays, an order-2 controller.
+
+    Returns ``(plants, taus, par, p0, scenarios)``; the performance scenario is plant 0 at the
+    larger delay. Module scope: each test module builds its own (scenarios cache derivatives).
+    """
+    from asedesign.tuning.fixed_order import ModalParametrization, make_scenarios
+    from asedesign.tuning.synthetic import flutter_like_plant, starting_controller
+
+    plants = [flutter_like_plant(0.05, name="fast"), flutter_like_plant(0.02, name="slow")]
+    par, p0 = ModalParametrization.from_controller(*starting_controller(gain=4.0))
+    taus = [0.05, 0.1]
+    scs = make_scenarios(plants, taus, par, performance=lambda i, j: i == 0 and j == 1)
+    return plants, taus, par, p0, scs

@@ -9,23 +9,12 @@ from asedesign.errors import InputError
 from asedesign.tuning.barrier import tune_barrier
 from asedesign.tuning.delayed import delayed_hinf
 from asedesign.tuning.fixed_order import (
-    ModalParametrization,
     closed_loop,
-    make_scenarios,
 )
 from asedesign.tuning.sensitivity import polish_root
 from asedesign.tuning.synthetic import flutter_like_plant, starting_controller
 from asedesign.tuning.tune import verify_design
 from asedesign.tuning.wing import check_controller, tune_wing
-
-
-@pytest.fixture(scope="module")
-def synthetic():
-    plants = [flutter_like_plant(0.05, name="fast"), flutter_like_plant(0.02, name="slow")]
-    par, p0 = ModalParametrization.from_controller(*starting_controller(gain=4.0))
-    taus = [0.05, 0.1]
-    scs = make_scenarios(plants, taus, par, performance=lambda i, j: i == 0 and j == 1)
-    return plants, taus, par, p0, scs
 
 
 def test_polish_root_is_the_delay_module_newton():
@@ -38,8 +27,8 @@ def test_polish_root_is_the_delay_module_newton():
     assert np.linalg.svd(T, compute_uv=False)[-1] < 1e-12 * (1 + np.abs(A).sum())
 
 
-def test_barrier_tuning_feasible_every_barrier_iterate_and_verified(synthetic):
-    plants, taus, par, p0, scs = synthetic
+def test_barrier_tuning_feasible_every_barrier_iterate_and_verified(synthetic_problem):
+    plants, taus, par, p0, scs = synthetic_problem
     delta = 0.2
     assert np.max(verify_design(scs, p0).abscissa) > 0  # infeasible start: the penalty phase runs
     res = tune_barrier(scs, p0, delta=delta, m=2, max_iter=25, penalty_iter=40, mu=(1e-3,))
@@ -62,8 +51,8 @@ def test_barrier_tuning_feasible_every_barrier_iterate_and_verified(synthetic):
     assert dense == pytest.approx(res.hinf[1], rel=1e-3)
 
 
-def test_barrier_rejects_bad_options(synthetic):
-    _, _, _, p0, scs = synthetic
+def test_barrier_rejects_bad_options(synthetic_problem):
+    _, _, _, p0, scs = synthetic_problem
     with pytest.raises(InputError, match="delta"):
         tune_barrier(scs, p0, delta=[0.1, 0.2])
     with pytest.raises(InputError, match="delta"):

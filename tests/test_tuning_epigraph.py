@@ -12,7 +12,6 @@ from asedesign.tuning.epigraph import local_peaks, tune_epigraph
 from asedesign.tuning.fixed_order import (
     ModalParametrization,
     closed_loop,
-    make_scenarios,
 )
 from asedesign.tuning.synthetic import flutter_like_plant, starting_controller
 from asedesign.tuning.tune import verify_design
@@ -20,11 +19,8 @@ from asedesign.tuning.wing import tune_wing
 
 
 @pytest.fixture(scope="module")
-def feasible_start():
-    plants = [flutter_like_plant(0.05, name="fast"), flutter_like_plant(0.02, name="slow")]
-    par, p0 = ModalParametrization.from_controller(*starting_controller(gain=4.0))
-    taus = [0.05, 0.1]
-    scs = make_scenarios(plants, taus, par, performance=lambda i, j: i == 0 and j == 1)
+def feasible_start(synthetic_problem):
+    plants, taus, par, p0, scs = synthetic_problem
     # a short barrier run gives a feasible, not yet optimised start
     res = tune_barrier(scs, p0, delta=0.2, m=2, max_iter=3, penalty_iter=40, mu=(1e-3,))
     assert res.feasible

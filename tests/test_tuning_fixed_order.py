@@ -99,15 +99,6 @@ def test_casadi_callback_with_jacobian_in_ipopt():
     assert len(rec.records) == r.info.iterations + 1
 
 
-@pytest.fixture(scope="module")
-def synthetic_problem():
-    plants = [flutter_like_plant(0.05, name="fast"), flutter_like_plant(0.02, name="slow")]
-    par, p0 = ModalParametrization.from_controller(*starting_controller(gain=4.0))
-    taus = [0.05, 0.1]
-    scs = make_scenarios(plants, taus, par, performance=lambda i, j: i == 0 and j == 1)
-    return plants, taus, par, p0, scs
-
-
 def test_synthetic_fixed_order_tuning_verified_independently(synthetic_problem):
     from asedesign.delay.critical import critical_delays
 

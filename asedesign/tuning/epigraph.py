@@ -213,7 +213,6 @@ def tune_epigraph(
     interval_max: Mapping | None = None,
     interval_delta: float = 0.005,
     interval_grid: int = 21,
-    interval_backoff: float | None = None,
     soc: bool = True,
     band_ratio: float | None = 0.97,
 ) -> tuple[TuningResult, EpigraphResult]:
@@ -239,7 +238,7 @@ def tune_epigraph(
     rho : float
         Penalty of the merit and of the QP slacks [peak gain per 1/s].
     backoff : float
-        Linearised root constraints ask for ``c <= -backoff delta``.
+        Linearised root constraints ask for ``c <= -backoff delta`` (interval rows: ``-backoff interval_delta``).
     eta : float
         Acceptance: actual merit decrease ``>= eta x`` predicted.
     tol : float
@@ -274,8 +273,6 @@ def tune_epigraph(
         Second-order correction: when a trial step is rejected (infeasible or too little merit
         decrease), re-solve the QP once with the constraint values at the trial point
         (``c(x_trial) - J z`` in place of ``c(x)``) and try that step before shrinking the radius.
-    interval_backoff : float, optional
-        Linearised interval rows ask for ``c <= -interval_backoff x interval_delta`` (default ``backoff``).
 
     Returns
     -------
@@ -313,8 +310,7 @@ def tune_epigraph(
         raise InputError("interval_delta", interval_delta, "must be >= 0 [1/s]")
     ifun = {j: DelayIntervalPeaks(scenarios[j], float(interval_max[j]), n_tau=interval_grid) for j in ikeys}
     ni = sum(2 * f.n_peaks for f in ifun.values())
-    ib = backoff if interval_backoff is None else float(interval_backoff)
-    theta = np.concatenate([backoff * drows, np.full(ni, ib * interval_delta), np.full(len(mkeys), margin_backoff)])
+    theta = np.concatenate([backoff * drows, np.full(ni, backoff * interval_delta), np.full(len(mkeys), margin_backoff)])
     nri = nr + ni  # root rows, interval rows, then margin rows
 
     def margin_rows(x, full):
@@ -421,7 +417,7 @@ def tune_epigraph(
             for q, j in enumerate(mkeys):
                 if c2[nri + q] > 0 and c2[nri + q] - lin[q] > 0.02:
                     jumps[j] = mm[j] * (1.0 - float(c2[nri + q]))
-        if not ok:
+        if not ok and log.isEnabledFor(logging.DEBUG):
             log.debug("epigraph %d rejected%s: pred %.3g, actual %.3g (peak %.6g -> %.6g, model t %.6g), "
                       "max c %.3g -> %.3g (model %.3g)", k, why, pred, phi - merit(peak2, c2), peak, peak2, tq,
                       float(np.max(c)), float(np.max(c2)), float(np.max(c + Js @ z)))

@@ -76,6 +76,16 @@ class IntervalPeaks:
         set_array(self, "grid_abscissa", readonly(self.grid_abscissa, name="grid_abscissa", shape=(None,)))
 
 
+@dataclass(frozen=True, eq=False)
+class _Loop:
+    """The loop's matrices at one parameter point, with what every delay of the grid shares."""
+
+    A: np.ndarray  # (2, n, n): A0, A1
+    norms_merged: list  # ||A0 + A1||_2 (Newton residual scale at tau = 0)
+    norms: list  # ||A0||_2, ||A1||_2 (tau > 0)
+    factors: list  # A1 = U V (low_rank_factors), for the reduced collocation matrix
+
+
 class DelayIntervalPeaks:
     """``max_{tau in [0, tau_hi]} Re lambda`` of a scenario's loop as smooth rows (module docstring).
 
@@ -128,19 +138,17 @@ class DelayIntervalPeaks:
         self.taus = np.unique(np.concatenate([self.taus, d]))
         self._key = None
 
-    def _matrices(self, p):
+    def _loop(self, p) -> _Loop:
         sys = self.scenario.system(p)
         if sys.A.shape[0] != 2:
             raise InputError("scenario", self.scenario.name, "delay-interval constraints need single-delay loops (A0, A1)")
-        A = np.asarray(sys.A, dtype=float)
-        # 2-norms for the Newton residual scale: merged (tau = 0) and separate (tau > 0)
-        self._norms = ([np.linalg.norm(A[0] + A[1], 2)], [np.linalg.norm(A[0], 2), np.linalg.norm(A[1], 2)])
         from ..delay.roots import low_rank_factors
 
-        self._factors = low_rank_factors(list(A), [0.0, self.tau_hi])  # A1 = U V, shared by every delay
-        return A
+        A = np.asarray(sys.A, dtype=float)
+        return _Loop(A, [np.linalg.norm(A[0] + A[1], 2)], [np.linalg.norm(A[0], 2), np.linalg.norm(A[1], 2)],
+                     low_rank_factors(list(A), [0.0, self.tau_hi]))
 
-    def _grid_roots(self, A, tau: float) -> np.ndarray:
+    def _grid_roots(self, loop: _Loop, tau: float) -> np.ndarray:
         """Rightmost collocation estimates at one delay (upper half plane, largest real part first).
 
         Not polished: with ``N`` calibrated at ``tau_hi`` they locate the maxima; the selected
@@ -148,35 +156,37 @@ class DelayIntervalPeaks:
         """
         from ..delay.roots import reduced_collocation_matrix, rightmost_roots
 
+        A = loop.A
         if self.N is None:
             self.N = int(rightmost_roots(list(A), [0.0, self.tau_hi], count=6).N)
         if tau == 0.0:
             est = sla.eigvals(A[0] + A[1], check_finite=False)
         else:
             Nk = max(8, int(np.ceil(self.N * tau / self.tau_hi)))
-            est = sla.eigvals(reduced_collocation_matrix(list(A), [0.0, tau], Nk, factors=self._factors),
+            est = sla.eigvals(reduced_collocation_matrix(list(A), [0.0, tau], Nk, factors=loop.factors),
                               overwrite_a=True, check_finite=False)
         est = est[np.isfinite(est) & (est.imag >= -1e-9 * (1.0 + np.abs(est)))]
         return est[np.argsort(-est.real, kind="stable")][: self.n_roots]
 
-    def _track(self, A, tau: float, lam0: complex, v0=None):
+    @staticmethod
+    def _track(loop: _Loop, tau: float, lam0: complex, v0=None):
         """Newton-polished root near ``lam0`` at delay ``tau`` (``None`` if it does not converge nearby)."""
         from ..delay.roots import newton_root
 
-        norms = self._norms[0] if tau == 0.0 else self._norms[1]
-        r = newton_root(A, [0.0, tau], complex(lam0), v0=v0, tol=1e-13, maxiter=20, norms=norms)
+        norms = loop.norms_merged if tau == 0.0 else loop.norms
+        r = newton_root(loop.A, [0.0, tau], complex(lam0), v0=v0, tol=1e-13, maxiter=20, norms=norms)
         if not r.ok or abs(r.lam - lam0) > 0.05 * (1.0 + abs(lam0)):
             return None
         return r
 
-    def _rows(self, p, A, taus, roots):
+    def _rows(self, p, loop: _Loop, taus, roots):
         dA = self.scenario.dA(p)
         jac = np.empty((len(taus), p.size))
         for i, (t, lam) in enumerate(zip(taus, roots)):
-            jac[i] = np.real(root_sensitivity(A, np.array([0.0, t]), lam, dA))
+            jac[i] = np.real(root_sensitivity(loop.A, np.array([0.0, t]), lam, dA))
         return jac
 
-    def _search(self, A, lo: float, hi: float, t0: float, lam0: complex, d0: complex):
+    def _search(self, loop: _Loop, lo: float, hi: float, t0: float, lam0: complex, d0: complex):
         """Maximise ``Re lambda`` over ``[lo, hi]`` of the branch through ``lam0`` at ``t0``.
 
         Newton-tracked with a secant predictor (``d0 = d lambda / d tau`` at ``t0`` to start).
@@ -186,7 +196,7 @@ class DelayIntervalPeaks:
 
         def negre(t):
             start = state["lam"] + state["d"] * (t - state["t"])
-            r = self._track(A, float(t), start, state["v"])
+            r = self._track(loop, float(t), start, state["v"])
             if r is None:
                 return np.inf
             if t != state["t"]:
@@ -197,7 +207,7 @@ class DelayIntervalPeaks:
         res = minimize_scalar(negre, bounds=(lo, hi), method="bounded", options={"xatol": 1e-4 * self.tau_hi})
         if not np.isfinite(res.fun):
             return None
-        r = self._track(A, float(res.x), state["lam"] + state["d"] * (res.x - state["t"]), state["v"])
+        r = self._track(loop, float(res.x), state["lam"] + state["d"] * (res.x - state["t"]), state["v"])
         return None if r is None else (float(res.x), r.lam)
 
     def __call__(self, p) -> IntervalPeaks:
@@ -216,10 +226,10 @@ class DelayIntervalPeaks:
         key = p.tobytes()
         if key == self._key:
             return self._val
-        A = self._matrices(p)
+        loop = self._loop(p)
         g = self.taus
         n = g.size
-        grid = [self._grid_roots(A, float(t)) for t in g]
+        grid = [self._grid_roots(loop, float(t)) for t in g]
         alpha = np.array([float(np.max(r.real)) for r in grid])
 
         def link(lam, i, k):
@@ -257,10 +267,10 @@ class DelayIntervalPeaks:
             if len(found) == self.n_peaks:
                 break
             if lo == hi:
-                r = self._track(A, float(lo), lam)
+                r = self._track(loop, float(lo), lam)
                 hit = (float(lo), lam if r is None else r.lam)
             else:
-                hit = self._search(A, float(lo), float(hi), float(t0), lam, d)
+                hit = self._search(loop, float(lo), float(hi), float(t0), lam, d)
                 if hit is None:
                     continue
             if any(abs(hit[1] - f[2]) <= 1e-6 * (1.0 + abs(f[2])) for f in found):
@@ -277,9 +287,9 @@ class DelayIntervalPeaks:
             # equal real parts the maximum is not differentiable, each root is (the m = 2 rule)
             lam2 = lam_best
             on_grid = np.flatnonzero(g == t_best)
-            for est in (grid[int(on_grid[0])] if on_grid.size else self._grid_roots(A, t_best)):
+            for est in (grid[int(on_grid[0])] if on_grid.size else self._grid_roots(loop, t_best)):
                 if abs(est - lam_best) > 1e-3 * (1.0 + abs(lam_best)):
-                    pol2 = self._track(A, t_best, est)
+                    pol2 = self._track(loop, t_best, est)
                     lam2 = est if pol2 is None else pol2.lam
                     break
             sel_tau.append(t_best)
@@ -289,7 +299,7 @@ class DelayIntervalPeaks:
             sel_root.append(sel_root[0])
         taus = np.repeat(np.array(sel_tau), 2)
         roots = np.array([r for pair in sel_root for r in pair], dtype=complex)
-        jac = self._rows(p, A, taus, roots)
+        jac = self._rows(p, loop, taus, roots)
         self.n_evals += 1
         self._key, self._val = key, IntervalPeaks(taus, roots, roots.real, jac, alpha)
         return self._val
@@ -301,11 +311,11 @@ class DelayIntervalPeaks:
         old active set); a branch that does not track falls back to this point's own maxima.
         """
         p = np.asarray(p, dtype=float).ravel()
-        A = self._matrices(p)
+        loop = self._loop(p)
         roots = []
         for t, lam in zip(previous.tau, previous.roots):
-            r = self._track(A, float(t), complex(lam))
+            r = self._track(loop, float(t), complex(lam))
             if r is None:
                 return self(p).jacobian.copy()
             roots.append(r.lam)
-        return self._rows(p, A, previous.tau, roots)
+        return self._rows(p, loop, previous.tau, roots)

@@ -193,7 +193,7 @@ def tune_wing(
         Outer iterations of the epigraph SQP per round.
     margin_factors : sequence of float, optional
         Margin delays sampled as scenarios at ``factor x tau_req`` (default ``(tau_factor,)``; with
-        ``method="epigraph"`` none: that method constrains ``tau_c >= tau_req`` directly).
+        ``method="epigraph"`` none: that method constrains (b) directly, see ``margin_model``).
     epigraph_margins : bool
         Give the epigraph SQP requirement (b) as constraints (see ``margin_model``); ``False``:
         only the sampled delays.
@@ -238,7 +238,7 @@ def tune_wing(
         return True
 
     add(design_speed, tau_d, delta, True)
-    if margin_factors is None:  # the epigraph SQP constrains tau_c >= tau_req itself (margin_min)
+    if margin_factors is None:  # the epigraph SQP constrains (b) itself (interval_max or margin_min)
         margin_factors = () if method == "epigraph" else (tau_factor,)
     for V, tr in sorted(required.items()):
         for fct in margin_factors:
@@ -262,9 +262,9 @@ def tune_wing(
         # (b) for the epigraph SQP: one scenario per margin speed (its A0, A1)
         bj = ({next(j for j, c in enumerate(cases) if c[0] == float(V)): float(tr) for V, tr in required.items()}
               if epigraph_margins else {})
-        mmin = bj if margin_model == "critical_delay" else None
-        ekw = dict(margin_min=mmin, interval_max=bj if margin_model == "interval" else None,
-                   interval_delta=delta_margin, interval_grid=interval_grid)
+        ekw = {"margin_min": bj if margin_model == "critical_delay" else None,
+               "interval_max": bj if margin_model == "interval" else None,
+               "interval_delta": delta_margin, "interval_grid": interval_grid}
         jumps: dict = {}
         deltas = [c[2] for c in cases]
         if method == "epigraph":
