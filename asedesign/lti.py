@@ -73,21 +73,31 @@ def is_stable(A, *, margin: float = 0.0) -> bool:
 
 
 def freqresp_sigma_max(A, B, C, D, omega) -> np.ndarray:
-    """Largest singular value of ``C (j w I - A)^-1 B + D`` for each ``w`` in ``omega`` [rad/s]."""
+    """Largest singular value of ``C (j w I - A)^-1 B + D`` for each ``w`` in ``omega`` [rad/s].
+
+    One Hessenberg reduction, then the solves and singular values of all frequencies as stacked
+    (batched) LAPACK calls, up to 256 frequencies at a time (the same per-frequency computation as a
+    loop over ``omega``, without its Python overhead).
+    """
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     n = A.shape[0]
     out = np.empty(omega.size)
     if n == 0:
         out[:] = np.linalg.norm(D, 2) if D.size else 0.0
         return out
+    if B.shape[1] == 0 or C.shape[0] == 0:
+        out[:] = 0.0
+        return out
     # Hessenberg form makes each solve O(n^2).
     H, Q = sla.hessenberg(A, calc_q=True)
     Bt = Q.T @ B
     Ct = C @ Q
     eye = np.eye(n)
-    for i, w in enumerate(omega):
-        G = Ct @ np.linalg.solve(1j * w * eye - H, Bt) + D
-        out[i] = np.linalg.norm(G, 2) if G.size else 0.0
+    for k in range(0, omega.size, 256):
+        w = omega[k:k + 256]
+        X = np.linalg.solve(1j * w[:, None, None] * eye - H, np.broadcast_to(Bt, (w.size,) + Bt.shape))
+        G = np.matmul(Ct, X) + D
+        out[k:k + w.size] = np.linalg.svd(G, compute_uv=False)[:, 0]
     return out
 
 

@@ -78,7 +78,7 @@ def wing_section() -> tuple[list[str], dict]:
     o = run.objects
     system, act, rho = o["system"], o["actuators"], prob.flight.rho
     K, Kr, tc = o["controller"], o["controller_reduced"], o["critical_delays_reduced"]
-    gamma = float(o["hinf"].gamma)
+    gamma = float(o["hinf"].gamma_opt)
     tau_d = float(d.tune_delays[0])
 
     def dplant(V):

@@ -791,7 +791,7 @@ def run_beat(out=None, start=None, factor=1.5, tag="beat", time_limit=480.0, max
     problem, res = pipeline_wing(FIG13_PROBLEM)
     d, w = design_settings(problem), weight_settings(problem)
     system, act, rho = res.objects["system"], res.objects["actuators"], problem.flight.rho
-    gamma = float(res.objects["hinf"].gamma)
+    gamma = float(res.objects["hinf"].gamma_opt)
     accels = tuple(map(str, system.data.accel_names))
     Kp = load_controller("paper", problem=problem).for_inputs(accels)
     paper = tuple(np.asarray(m) for m in Kp.arrays())
@@ -1077,7 +1077,7 @@ def run_bound(out=None, *, pade_orders=(2, 3, 4), orders=(3, 4, 5), time_limit=2
     problem, res = pipeline_wing(FIG13_PROBLEM)
     d, w = design_settings(problem), weight_settings(problem)
     system, act, rho = res.objects["system"], res.objects["actuators"], problem.flight.rho
-    gamma, V, tau = float(res.objects["hinf"].gamma), float(d.speed), float(d.delay)
+    gamma, V, tau = float(res.objects["hinf"].gamma_opt), float(d.speed), float(d.delay)
     Pf = wing_generalized_plant(system, act, w, V, rho, tau=0.0).sys
     Ppipe = wing_generalized_plant(system, act, w, V, rho, tau=tau).sys
     Pd = wing_tuning_plant(system, act, w, V, rho)

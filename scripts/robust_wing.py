@@ -70,7 +70,7 @@ def tune(o, prob, extra=()):
     t = time.perf_counter()
     tun = tuning_stage(system, act, lambda V: wing_generalized_plant(system, act, w, V, rho, tau=0.0),
                        o["controller"], o["controller_reduced"], o["critical_delays_reduced"],
-                       float(o["hinf"].gamma), d, rho, extra_plants=tuple(extra))
+                       float(o["hinf"].gamma_opt), d, rho, extra_plants=tuple(extra))
     return tun, time.perf_counter() - t
 
 

@@ -158,7 +158,7 @@ def _custom(args, n: int, seed: int, spread: float) -> dict:
           + (f" with {n} sampled wings" if n else "") + " ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     tun = tuning_stage(system, act, lambda V: wing_generalized_plant(system, act, w, V, rho, tau=0.0),
-                       res.objects["controller"], Kstart, tc0, float(res.objects["hinf"].gamma), design, rho,
+                       res.objects["controller"], Kstart, tc0, float(res.objects["hinf"].gamma_opt), design, rho,
                        extra_plants=extra)
     tun = dataclasses.replace(tun, inputs=accels, outputs=tuple(COMMANDS))
     t = {**tun.summary, "tuning_wall_s": time.perf_counter() - t0}

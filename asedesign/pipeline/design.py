@@ -530,7 +530,7 @@ def _tuning(run: DesignRun, ctx: _Ctx, rfa_key: str, *, gen_plain) -> None:
             ctx.cache, "tuning", key, lambda a: _named(st_.Tuning.from_arrays(a), system),
             lambda: _named(st_.tuning_stage(system, act, gen_plain, run.objects["controller"],
                                             run.objects["controller_reduced"], run.objects["critical_delays_reduced"],
-                                            float(run.objects["hinf"].gamma), d, rho), system),
+                                            float(run.objects["hinf"].gamma_opt), d, rho), system),
             lambda t: st_.certify_tuning(t, system, act, d, rho))
         run.summary["tuning"] = {**tun.summary, "cached": st.cached, "cache_key": key}
         st.note = tun.note

@@ -431,7 +431,15 @@ class Synthesis(_ControllerRecord):
 
     @property
     def gamma(self) -> float:
+        """Certified bound of the delivered controller, ``gamma_b = (1 + backoff) gamma_opt`` for the LMI."""
         return float(self.summary["gamma"])
+
+    @property
+    def gamma_opt(self) -> float:
+        """The optimum the synthesis reports (``gamma_opt``; the bound ``gamma`` when none is stated):
+        the reference of the tuning's requirement (c)."""
+        g = self.summary.get("gamma_opt")
+        return float(self.gamma if g is None else g)
 
 
 def check_speed_poles(gen: Callable, K, speeds, *, nmeas: int, ncon: int) -> dict:
@@ -457,7 +465,7 @@ def synthesis_stage(gp, gen: Callable, design) -> Synthesis:
     from ..synthesis.riccati import hinf_riccati
 
     if design.synthesis == "lmi":
-        res = hinf_lmi(gp.sys, gp.nmeas, gp.ncon)  # raises if the certificate fails
+        res = hinf_lmi(gp.sys, gp.nmeas, gp.ncon, backoff=design.lmi_backoff)  # raises if the certificate fails
     else:
         res = hinf_riccati(gp.sys, gp.nmeas, gp.ncon)
     K = res.controller

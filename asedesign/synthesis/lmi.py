@@ -31,7 +31,9 @@ Method (details and choices in ``docs/synthesis.md``):
 5. **Reconstruction** at ``gamma_b = (1 + backoff) gamma_lmi`` in balanced, gamma-normalised
    coordinates: the closed-form Iwasaki-Skelton formula and the closed-form (eliminated)
    change-of-variables form from ``(a Sigma, a Sigma)`` (no further SDP; accepted when certified and
-   not ill-conditioned); else the closed-form back-off, the verified point moved towards a strictly
+   not ill-conditioned); else the same closed forms built at raised levels ``f gamma_b`` (``f`` up to 2,
+   certified against ``gamma_b`` itself, only well-conditioned candidates certified); else the
+   closed-form back-off, the verified point moved towards a strictly
    feasible point built from the LQG closed loop (no SDP either); else one controller SDP at the
    fixed closed-loop Lyapunov matrix; else (last resorts) the projected back-off, the less extreme
    levels and the change-of-variables LMI of Scherer, Gahinet & Chilali (1997). A certified candidate
@@ -70,6 +72,7 @@ log = logging.getLogger(__name__)
 CERT_RTOL = 1e-3  # certified norm may exceed the reported gamma by at most this fraction
 SLOW_FRACTION = 1e-5  # direct-path closed loops: max Re pole below -min(this omega0, 0.1 x slowest stable decay)
 DIRECT_SPEED = 1e8  # direct-path controllers: poles at most this times the plant's frequency scale
+LADDER = (1.003, 1.06, 1.3, 2.0)  # raised construction levels of _direct_ladder (x gamma_b)
 LQG_FIRST = 0.1  # LQG norm more than this fraction below the LMI level: no SDP reconstruction (_reconstruct)
 MINIMAL_STATES = 20  # hinf_lmi(minimal=None): plants above this many states are solved on their minimal realisation
 
@@ -745,17 +748,24 @@ def _loewner_min(Phi0, G, H):
     hs = float(np.linalg.norm(H, 2)) if H.size else 0.0
     gs = float(np.linalg.norm(G, 2)) if G.size else 0.0
     ref = max(hs, gs**2 / max(float(np.linalg.norm(Phi0, 2)), 1e-300), 1e-300)
-    cands = []
-    for e in np.r_[np.logspace(-16, 2, 19) * ref, 0.0]:
-        try:
-            Mi = np.linalg.pinv(H) if e == 0.0 else np.linalg.inv(H + e * np.eye(m))
-        except np.linalg.LinAlgError:
-            continue
-        K = -Mi @ G.T
-        if not np.all(np.isfinite(K)):
-            continue
-        lam = float(np.linalg.eigvalsh(_sym(Phi0 + G @ K + K.T @ G.T + K.T @ H @ K)).max())
-        cands.append((lam, e, K))
+    es = np.logspace(-16, 2, 19) * ref
+    cands = _loewner_batch(Phi0, G, H, es) if m else None
+    if cands is None:  # one of the shifted matrices exactly singular (or no gain): one value at a time
+        cands = []
+        for e in es:
+            try:
+                Mi = np.linalg.inv(H + e * np.eye(m))
+            except np.linalg.LinAlgError:
+                continue
+            K = -Mi @ G.T
+            if np.all(np.isfinite(K)):
+                cands.append((float(np.linalg.eigvalsh(_sym(Phi0 + G @ K + K.T @ G.T + K.T @ H @ K)).max()), e, K))
+    try:
+        K = -np.linalg.pinv(H) @ G.T
+        if np.all(np.isfinite(K)):
+            cands.append((float(np.linalg.eigvalsh(_sym(Phi0 + G @ K + K.T @ G.T + K.T @ H @ K)).max()), 0.0, K))
+    except np.linalg.LinAlgError:
+        pass
     if not cands:
         raise np.linalg.LinAlgError("no finite gain")
     lmin = min(c[0] for c in cands)
@@ -764,6 +774,23 @@ def _loewner_min(Phi0, G, H):
     else:
         lam, _e, K = min(cands, key=lambda c: c[0])
     return lam, K
+
+
+def _loewner_batch(Phi0, G, H, es):
+    """The candidates ``(largest eigenvalue, e, K)`` of :func:`_loewner_min` for every shift ``e`` of
+    ``es`` as stacked LAPACK calls (the same per-matrix computations as a loop); ``None`` when one of the
+    shifted matrices is exactly singular (the caller then loops, skipping it)."""
+    m = G.shape[1]
+    try:
+        Mi = np.linalg.inv(H[None] + es[:, None, None] * np.eye(m)[None])
+    except np.linalg.LinAlgError:
+        return None
+    Ks = -np.matmul(Mi, G.T)
+    GK = np.matmul(G, Ks)
+    KT = np.swapaxes(Ks, 1, 2)
+    Ph = Phi0[None] + GK + np.swapaxes(GK, 1, 2) + np.matmul(np.matmul(KT, H), Ks)
+    lams = np.linalg.eigvalsh(0.5 * (Ph + np.swapaxes(Ph, 1, 2)))[:, -1]
+    return [(float(lams[i]), es[i], Ks[i]) for i in range(es.size) if np.all(np.isfinite(Ks[i]))]
 
 
 def _reconstruct_eliminated(sp: _Scaled, X, Y, gamma_b):
@@ -942,9 +969,11 @@ def _better(c, best):
 
 
 def _certify(ctx: _Ctx, Om, sp_l: _Scaled, gb_n: float, theta: float, delta: float, source: str,
-             conditioned: bool = False):
+             conditioned: bool = False, screen: bool = False):
     """Controller from Omega (coordinates of ``sp_l``), closed loop on the original plant, certificate.
 
+    ``screen``: only a candidate that :func:`_conditioned` would accept is certified; any other is
+    dropped (``None``) after its poles, without the norm evaluation, and counts nowhere.
     ``conditioned``: the candidate goes through :func:`_conditioned` next. One that it will refuse
     and that cannot become the reserve then counts only through its norm, and only if that is below
     ``ctx.refused_cl``: the certificate is made against that lower limit, and a candidate above it is
@@ -952,7 +981,10 @@ def _certify(ctx: _Ctx, Om, sp_l: _Scaled, gb_n: float, theta: float, delta: flo
     """
     try:
         K = _unscale_controller(sp_l, Om, ctx.D22)
-        Acl, Bcl, Ccl, Dcl = closed_loop(ctx.full, K, ctx.nmeas, ctx.ncon)
+        if screen and not _screened(ctx, K):
+            ctx.last_reason = f"{source} candidates unstable or ill-conditioned (not certified)"
+            return None
+        Acl, Bcl, Ccl, Dcl = _loop_arrays(ctx, K)
     except (np.linalg.LinAlgError, InputError) as exc:
         ctx.last_reason = f"reconstruction failed: {exc}"
         return None
@@ -979,6 +1011,48 @@ def _certify(ctx: _Ctx, Om, sp_l: _Scaled, gb_n: float, theta: float, delta: flo
                            else f"certified norm {cl:.6g} > gamma {gb:.6g} (1 + {CERT_RTOL})")
     log.debug("certificate (%s) at gamma_b %.6g: %s (norm %.6g)", source, gb, "pass" if ok else "fail", cl)
     return _Cand(ok, float(cl), float(gb), poles, K, float(delta), float(theta), source)
+
+
+def _loop_arrays(ctx: _Ctx, K):
+    """``(A, B, C, D)`` of the closed loop of the original plant with ``K = (Ak, Bk, Ck, Dk)``: the arithmetic
+    of :func:`asedesign.reduction.lower_lft` (through :func:`closed_loop`), the same operations in the same
+    order, on arrays only (no state-space objects: a certificate's fixed cost on small plants)."""
+    Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, dtype=float)) for m in K)
+    if not all(np.all(np.isfinite(m)) for m in (Ak, Bk, Ck, Dk)):
+        raise InputError("K", "non-finite entries", "must be finite")
+    A, B, C, D = ctx.full
+    nmeas, ncon = ctx.nmeas, ctx.ncon
+    nw, nz = D.shape[1] - ncon, D.shape[0] - nmeas
+    B1, B2 = B[:, :nw], B[:, nw:]
+    C1, C2 = C[:nz], C[nz:]
+    D11, D12, D21, D22 = D[:nz, :nw], D[:nz, nw:], D[nz:, :nw], D[nz:, nw:]
+    R = np.eye(nmeas) - D22 @ Dk
+    if np.linalg.cond(R) > 1e12:
+        raise InputError("K", "D_K", "closed loop is not well-posed: I - D22 D_K is singular")
+    Ri = np.linalg.inv(R)
+    S = np.eye(ncon) + Dk @ Ri @ D22
+    DkRi = Dk @ Ri
+    Acl = np.block([[A + B2 @ DkRi @ C2, B2 @ S @ Ck], [Bk @ Ri @ C2, Ak + Bk @ Ri @ D22 @ Ck]])
+    Bcl = np.vstack([B1 + B2 @ DkRi @ D21, Bk @ Ri @ D21])
+    Ccl = np.hstack([C1 + D12 @ DkRi @ C2, D12 @ S @ Ck])
+    return Acl, Bcl, Ccl, D11 + D12 @ DkRi @ D21
+
+
+def _screened(ctx: _Ctx, K) -> bool:
+    """True when the controller ``K = (Ak, Bk, Ck, Dk)`` passes the conditioning filter's tests
+    (:func:`_conditioned`: poles at most ``fast_limit``, closed-loop max Re pole at most ``slow_limit``),
+    checked before any norm: the controller poles first, then the closed-loop state matrix alone,
+    ``[A + B2 Z Dk C2, B2 Z Ck; Bk (C2 + D22 Z Dk C2), Ak + Bk D22 Z Ck]``, ``Z = (I - Dk D22)^-1``."""
+    Ak, Bk, Ck, Dk = K
+    if Ak.size and np.max(np.abs(np.linalg.eigvals(Ak))) > ctx.fast_limit:
+        return False
+    A, B, C, _D = ctx.full
+    B2, C2, D22 = B[:, B.shape[1] - ctx.ncon:], C[C.shape[0] - ctx.nmeas:], ctx.D22
+    Z = np.linalg.inv(np.eye(ctx.ncon) - Dk @ D22)
+    ZDC, ZC = Z @ Dk @ C2, Z @ Ck
+    Acl = np.block([[A + B2 @ ZDC, B2 @ ZC], [Bk @ (C2 + D22 @ ZDC), Ak + Bk @ D22 @ ZC]])
+    ev = np.linalg.eigvals(Acl)
+    return bool(np.all(np.isfinite(ev)) and np.max(ev.real) <= ctx.slow_limit)
 
 
 def _direct(ctx: _Ctx, lv: _Level, *, conditioned: bool = True):
@@ -1024,6 +1098,33 @@ def _direct_candidates(ctx: _Ctx, spb: _Scaled, X, gb_s: float, *, eliminated: b
             ctx.last_reason = f"eliminated reconstruction failed: {exc}"
             return
         yield Om, "direct-elim"
+
+
+def _direct_ladder(ctx: _Ctx, lv: _Level):
+    """Closed-form reconstructions from the verified point built at raised levels (no SDP).
+
+    ``(a Sigma, a Sigma)`` (``a = 1 + b/2``, then ``a = 1``) satisfies the gamma LMIs at every
+    ``gamma >= a gamma_v``, strictly in the gamma blocks when ``gamma > a gamma_v``: the Iwasaki-Skelton
+    and eliminated controllers are built at ``f gamma_b`` for ``f`` in ``LADDER`` (the margin grows with
+    ``f``, the controller gains shrink: singular plants, where every candidate at ``gamma_b`` has
+    poles at 1e11-1e13 rad/s), but each is certified against ``gamma_b`` itself, so a delivered one is
+    as good as a direct one. Only candidates that the conditioning filter accepts are certified
+    (``screen``); the first that certifies is returned. Measured (2026-12-22): HF2D11, HF2D14, HF2D15,
+    HF2D_IS5, HF2D_IS6, PAS, ROC2 reconstruct here instead of by an SDP.
+    """
+    if lv.T is None:
+        return None
+    b, gv = ctx.backoff, lv.gv
+    gs, spb = _scaled_level(ctx, lv)
+    gb = gv * (1.0 + b) + ctx.floor
+    for f in LADDER:
+        for a in (1.0 + 0.5 * b, 1.0):
+            for Om, src in _direct_candidates(ctx, spb, a * np.diag(lv.sig), f * gb / gs, eliminated=True):
+                c = _certify(ctx, Om, lv.sp, gb, a * float(np.max(lv.sig)), ctx.margin, src.replace("direct", "ladder"),
+                             screen=True)
+                if c is not None and c.ok:
+                    return c
+    return None
 
 
 def _conditioned(ctx: _Ctx, c):
@@ -1338,9 +1439,17 @@ def _check_plant(P):
 
 
 def _reconstruct(ctx: _Ctx, levels, *, direct: bool, fast: bool):
-    """Controller from the best level: direct (no SDP), then at most one projected back-off SDP;
-    only if both fail: the less extreme levels (direct), the change-of-variables back-off and the
-    unconditioned direct reconstruction (last resorts, counted in ``n_solves``).
+    """Controller from the best level: the closed forms first (no SDP: direct, the raised-level ladder,
+    the closed-form back-off, then direct on the less extreme levels), then one change-of-variables
+    back-off SDP; only if that fails too, the controller SDP and the projected back-off SDP, and the
+    unconditioned direct reconstruction (last resorts; SDPs counted in ``n_solves``).
+
+    Order measured on COMPleib (2026-12-22, session 9): once the ladder is in, the change-of-variables
+    SDP is the one fallback that certifies on every plant still reaching an SDP (AC12, NN3, NN11, ROC10;
+    before, the projected and controller SDPs were tried first and failed on the first three), and the
+    lower levels' closed forms deliver ROC5 (7.99e-6; the change-of-variables SDP certifies only 9.45e-5).
+    A less extreme level's controller whose norm exceeds the top level's ``gamma_b`` is kept and the SDP
+    fallback tried, the better of the two delivered (ROC10: 0.08374 from a lower level, 0.08331 by the SDP).
 
     When the certified LQG norm is more than ``LQG_FIRST`` below the level (the gamma minimisation
     stopped far above the infimum: singular plants with the bound on ``R, S`` active), the SDP
@@ -1350,28 +1459,33 @@ def _reconstruct(ctx: _Ctx, levels, *, direct: bool, fast: bool):
     best = None
     top = levels[-1]
     lqg_first = ctx.om_lqg is not None and ctx.lqg < (1.0 - LQG_FIRST) * top.gv * ctx.g0
-    steps = [(_direct, top), (_direct_interior, top)] if direct else []
+    steps = [(_direct, top), (_direct_ladder, top), (_direct_interior, top)] if direct else []
+    steps += [(_direct, lv) for lv in reversed(levels[:-1])] if direct else []
+    steps += [(_lqg_candidate, top)] if lqg_first else [(_backoff_scg, top)]
     if fast and not lqg_first:
-        # the controller SDP first (measured: it reconstructs HE6 and AC4, where the projected back-off
-        # does not), unless its single cone of size 2n + nw + nz makes it > 3x the gamma SDP by
-        # Clarabel's work per iteration (~ sum of d^3 over the PSD cones, d = m(m+1)/2)
+        # the controller SDP before the projected back-off (measured: it reconstructs HE6 and AC4, where the
+        # projected back-off does not), unless its single cone of size 2n + nw + nz makes it > 3x the gamma
+        # SDP by Clarabel's work per iteration (~ sum of d^3 over the PSD cones, d = m(m+1)/2)
         sp0 = top.sp
         n, nw, nz, nu, ny = sp0.A.shape[0], sp0.B1.shape[1], sp0.C1.shape[0], sp0.B2.shape[1], sp0.C2.shape[0]
         cost = lambda ms: sum((m * (m + 1) / 2) ** 3 for m in ms)  # noqa: E731
         om_first = cost([2 * n + nw + nz]) <= 3.0 * cost([2 * n, n + nz - nu + nw, n + nw - ny + nz, n, n])
         pair = [(_omega_sdp, top), (_backoff_projected, top)]
         steps += pair if om_first else pair[::-1]
-    steps += [(_direct, lv) for lv in reversed(levels[:-1])] if direct else []
-    steps += [(_lqg_candidate, top)] if lqg_first else [(_backoff_scg, top)]
+    top_gb = (top.gv * (1.0 + ctx.backoff) + ctx.floor) * ctx.g0
     for step, lv in steps:
         c = step(ctx, lv)
         if _better(c, best):
             best = c
+        if lv is not top and step is _direct and best is not None and best.ok and best.cl > top_gb:
+            continue  # a less extreme level's controller above the top level's bound: kept, the SDP may do better
         if best is not None and best.ok:
-            if ctx.reserve is not None and _speed(ctx.reserve) <= _speed(best):
-                # the fallback is no better conditioned than the certified direct candidate: the latter
-                return ctx.reserve
-            return best
+            break
+    if best is not None and best.ok:
+        if ctx.reserve is not None and _speed(ctx.reserve) <= _speed(best):
+            # the fallback is no better conditioned than the certified direct candidate: the latter
+            return ctx.reserve
+        return best
     if direct:  # the verified point itself, without the conditioning filter
         c = _direct(ctx, top, conditioned=False)
         if _better(c, best):
@@ -1414,6 +1528,14 @@ def _assemble(P, ctx: _Ctx, levels, best, lqg, t_start, fail):
                       lqg_gamma=lqg, attained=attained, gamma_sequence=seq,
                       bound_sequence=tuple(lv.bound for lv in levels), predicted_gain=gain,
                       gamma_sdp_s=ctx.t_gamma, n_gamma_solves=len(levels), source=best.source)
+
+
+def _slow_limit(A, omega0: float) -> float:
+    """Largest max-Re closed-loop pole the direct path accepts [rad/s, normalised like ``omega0``]:
+    ``-min(SLOW_FRACTION omega0, 0.1 x the slowest stable decay of A)``."""
+    ev = np.linalg.eigvals(A)
+    st = ev.real[ev.real < 0]
+    return -min(SLOW_FRACTION * omega0, 0.1 * float(np.min(np.abs(st)))) if st.size else -SLOW_FRACTION * omega0
 
 
 def hinf_lmi(
@@ -1509,11 +1631,8 @@ def hinf_lmi(
     full = _parts_to_ss(parts)
     lqg, om_lqg = _lqg_bound(sp, full, D22, nmeas, ncon)
     g0 = lqg if np.isfinite(lqg) and lqg > 1e3 * gamma_floor else 1.0
-    ev = np.linalg.eigvals(A)
-    st = ev.real[ev.real < 0]
-    slow = -min(SLOW_FRACTION * sp.omega0, 0.1 * float(np.min(np.abs(st)))) if st.size else -SLOW_FRACTION * sp.omega0
     ctx = _Ctx(full, D22, nmeas, ncon, g0, solver, dict(solver_options or {}), backoff, gamma_floor / g0, margin,
-               backoff_margin, slow, DIRECT_SPEED * sp.omega0, om_lqg=om_lqg, lqg=lqg)
+               backoff_margin, _slow_limit(A, sp.omega0), DIRECT_SPEED * sp.omega0, om_lqg=om_lqg, lqg=lqg)
 
     def fail(status, info, msg, gamma_opt=float("nan"), gamma=float("nan"), rej=None, cl=float("nan"),
              poles=np.zeros(0), theta=float("nan"), res=float("nan")):

@@ -229,6 +229,7 @@ BAD = {
     "name not a string": (_set("name", 3), "name", "string"),
     "section not a table": (_set("design", 3), "design", "table"),
     "design value of the wrong type": (_set("design", {"rfa_lags": 6.0}), "design.rfa_lags", "integer"),
+    "LMI back-off 0 (a value, not unset)": (_set("design", {"lmi_backoff": 0.0}), "design.lmi_backoff", "> 0"),
     "design list of strings": (_set("design", {"delay_speeds": ["20"]}), "design.delay_speeds[0]", "number"),
     "weights unstable": (_set("weights", {"per_den": [1.0, -20.0]}), "weights.per_den", "stable"),
     "weights per_scale length": (_set("weights", {"per_scale": [10.0]}), "weights.per_scale", "2 numbers"),

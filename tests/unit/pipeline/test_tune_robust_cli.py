@@ -102,7 +102,7 @@ def test_robust_n_sampled_wings_reach_the_tuning_stage_and_the_record(small, mon
         seen["stop_after"] = stop_after
         return types.SimpleNamespace(objects={
             "system": system, "actuators": "act", "controller": "K_full", "controller_reduced": Kr,
-            "hinf": types.SimpleNamespace(gamma=0.47), "critical_delays_reduced": {23.0: 0.025}})
+            "hinf": types.SimpleNamespace(gamma=0.47, gamma_opt=0.47), "critical_delays_reduced": {23.0: 0.025}})
 
     def fake_wings(ctx, n, *, spread, seed, **kw):
         seen["wings"] = (n, seed, spread)
