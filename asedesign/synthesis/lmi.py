@@ -54,14 +54,14 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
 
 from .._arrays import readonly, set_array
 from ..errors import CertificateError, InputError, SolverError
-from ..lti import as_statespace, hinf_norm, ss_arrays
+from ..lti import as_statespace, freqresp_sigma_max, hinf_norm, ss_arrays
 from ..solvers import SolveInfo, SolverStatus, check_sdp_solver, solve_cvxpy
 from .minimal import minimal_plant
 
@@ -121,8 +121,9 @@ class HinfResult:
         numpy, at this gamma (it is never below the infimum).
     gamma_upper : float
         Best certified closed-loop norm of a controller exhibited (the delivered one, the LQG
-        cross-check controller, a certified candidate not delivered because it is ill-conditioned):
-        an upper bound of the optimum.
+        cross-check controller, a certified candidate not delivered because it is ill-conditioned;
+        the norm of the latter is evaluated only when a level test puts it below both the others and
+        ``gamma_lmi``, the only case where it changes ``gamma_opt``): an upper bound of the optimum.
     lqg_gamma : float
         Certified closed-loop norm of the observer-based (LQG, Riccati) cross-check controller
         (``inf`` when it does not stabilise).
@@ -562,7 +563,7 @@ def _lqg_bound(sp: _Scaled, full, D22, nmeas, ncon):
         Lg = -(Y @ C2.T + B1 @ D21.T) @ np.linalg.inv(V)
         Om = np.block([[A + B2 @ F + Lg @ C2, -Lg], [F, np.zeros((F.shape[0], C2.shape[0]))]])
         K = _unscale_controller(sp, Om, D22)
-        Acl, Bcl, Ccl, Dcl = closed_loop(full, K, nmeas, ncon)
+        Acl, Bcl, Ccl, Dcl = _loop_arrays(full, nmeas, ncon, K)  # closed_loop's arithmetic, on arrays
         poles = np.linalg.eigvals(Acl)
         if not np.all(np.isfinite(poles)) or np.max(poles.real) >= 0:
             return float("inf"), None
@@ -689,14 +690,11 @@ def _brl_data(sp: _Scaled, P, gamma):
     return _sym(Theta), Gam, Lam
 
 
-def _reconstruct_projected(sp: _Scaled, R, S, gamma_b):
-    """Controllers from (R, S) by the Iwasaki-Skelton formula; list of (max eig / gamma, Omega).
-
-    In the coordinates balancing (R, S) to Sigma, the closed-loop Lyapunov matrix is
-    P = [Sigma, (Sigma^2 - I)^1/2; (Sigma^2 - I)^1/2, Sigma] (its inverse has R upper left), and
-    Omega = -mu Gamma' Phi Lambda' (Lambda Phi Lambda')^-1, Phi = (mu Gamma Gamma' - Theta)^-1
-    solves Theta + Gamma Omega Lambda + (.)' < 0 for every admissible mu.
-    """
+def _projected_prep(sp: _Scaled, R, S):
+    """The parts of :func:`_reconstruct_projected` that do not depend on ``gamma_b``: ``Theta`` at
+    ``gamma = 0`` and the mask of its ``-gamma I`` diagonal (``Theta(g) = Theta(0) - g diag(e)``, bitwise
+    the matrix built at ``g``), ``Gamma``, ``Lambda``, the QR factors of ``Gamma`` and ``Gamma Gamma'``.
+    Made once per point for the candidates of one level built at several ``gamma_b`` (:func:`_direct_ladder`)."""
     T, sig = _balancing_transform(R, S)
     if T is None:
         raise np.linalg.LinAlgError("R or S not positive definite")
@@ -706,8 +704,23 @@ def _reconstruct_projected(sp: _Scaled, R, S, gamma_b):
     spT = _transform(sp, T)
     off = np.sqrt(sig**2 - 1.0)
     P = np.block([[np.diag(sig), np.diag(off)], [np.diag(off), np.diag(sig)]])
-    Theta, Gam, Lam = _brl_data(spT, P, gamma_b)
+    Theta0, Gam, Lam = _brl_data(spT, P, 0.0)
+    e = np.r_[np.zeros(P.shape[0]), np.ones(sp.B1.shape[1] + sp.C1.shape[0])]
     Q, Rg = np.linalg.qr(Gam, mode="complete")
+    return Theta0, np.diag(e), Gam, Lam, Q, Rg, Gam @ Gam.T
+
+
+def _reconstruct_projected(sp: _Scaled, R, S, gamma_b, prep=None):
+    """Controllers from (R, S) by the Iwasaki-Skelton formula; list of (max eig / gamma, Omega).
+
+    In the coordinates balancing (R, S) to Sigma, the closed-loop Lyapunov matrix is
+    P = [Sigma, (Sigma^2 - I)^1/2; (Sigma^2 - I)^1/2, Sigma] (its inverse has R upper left), and
+    Omega = -mu Gamma' Phi Lambda' (Lambda Phi Lambda')^-1, Phi = (mu Gamma Gamma' - Theta)^-1
+    solves Theta + Gamma Omega Lambda + (.)' < 0 for every admissible mu. ``prep``: the result of
+    :func:`_projected_prep` for ``(sp, R, S)`` (made here when not given).
+    """
+    Theta0, E, Gam, Lam, Q, Rg, GG = prep if prep is not None else _projected_prep(sp, R, S)
+    Theta = Theta0 - gamma_b * E
     r = Gam.shape[1]
     Th = Q.T @ Theta @ Q
     T11, T12, T22 = Th[:r, :r], Th[:r, r:], Th[r:, r:]
@@ -717,7 +730,6 @@ def _reconstruct_projected(sp: _Scaled, R, S, gamma_b):
     Rr = Rg[:r, :r]
     M = np.linalg.solve(Rr, np.linalg.solve(Rr, Sc).T)
     mu0 = max(float(np.linalg.eigvalsh(_sym(M)).max()), 1e-9)
-    GG = Gam @ Gam.T
     out = []
     for f in (2.0, 10.0, 1.25, 100.0):
         mu = f * mu0
@@ -946,6 +958,8 @@ class _Ctx:
     lqg: float = float("inf")  # its certified norm (original units)
     reserve: object = None  # certified direct candidate refused only for its controller speed
     refused_cl: float = float("inf")  # best certified norm of a candidate refused as ill-conditioned
+    pending: list = field(default_factory=list)  # refused candidates certified by one level test (_tentative)
+    prep: dict = field(default_factory=dict)  # gamma-free parts of the projected formula, per (level, a)
     nsolve: int = 0
     t_gamma: float = 0.0
     binfo: SolveInfo | None = None
@@ -962,6 +976,7 @@ class _Cand:
     delta: float
     theta: float
     source: str
+    loop: tuple | None = None  # closed loop (A, B, C, D) when ``cl`` is only the bound checked (_tentative)
 
 
 def _better(c, best):
@@ -975,28 +990,26 @@ def _certify(ctx: _Ctx, Om, sp_l: _Scaled, gb_n: float, theta: float, delta: flo
     ``screen``: only a candidate that :func:`_conditioned` would accept is certified; any other is
     dropped (``None``) after its poles, without the norm evaluation, and counts nowhere.
     ``conditioned``: the candidate goes through :func:`_conditioned` next. One that it will refuse
-    and that cannot become the reserve then counts only through its norm, and only if that is below
-    ``ctx.refused_cl``: the certificate is made against that lower limit, and a candidate above it is
-    returned as not ok (its ``cl`` then a lower bound of its norm) without the full norm evaluation.
+    (nearly marginal or too fast) counts only through "is its norm below X" (as the reserve, or in
+    ``gamma_upper``): it is certified by one level test (:func:`_tentative`), its norm evaluated later
+    only where it matters (:func:`_exact`, :func:`_pending_upper`).
     """
     try:
         K = _unscale_controller(sp_l, Om, ctx.D22)
         if screen and not _screened(ctx, K):
             ctx.last_reason = f"{source} candidates unstable or ill-conditioned (not certified)"
             return None
-        Acl, Bcl, Ccl, Dcl = _loop_arrays(ctx, K)
+        Acl, Bcl, Ccl, Dcl = _loop_arrays(ctx.full, ctx.nmeas, ctx.ncon, K)
     except (np.linalg.LinAlgError, InputError) as exc:
         ctx.last_reason = f"reconstruction failed: {exc}"
         return None
     poles = np.linalg.eigvals(Acl)
     gb = gb_n * ctx.g0
-    limit, useless = gb * (1.0 + CERT_RTOL), False
+    limit = gb * (1.0 + CERT_RTOL)
     if conditioned and np.max(poles.real) < 0:
-        slow = bool(np.max(poles.real) > ctx.slow_limit)
         speed = float(np.max(np.abs(np.linalg.eigvals(K[0])))) if K[0].size else 0.0
-        if (slow or speed > ctx.fast_limit) and (slow or (ctx.reserve is not None and speed >= _speed(ctx.reserve))):
-            useless = ctx.refused_cl < limit
-            limit = min(limit, ctx.refused_cl)
+        if np.max(poles.real) > ctx.slow_limit or speed > ctx.fast_limit:  # _conditioned will refuse it
+            return _tentative(ctx, (Acl, Bcl, Ccl, Dcl), poles, K, gb, limit, delta, theta, source)
     try:
         cl = (_certified_norm(Acl, Bcl, Ccl, Dcl, poles, limit=limit) if np.max(poles.real) < 0
               else float("inf"))
@@ -1006,22 +1019,89 @@ def _certify(ctx: _Ctx, Om, sp_l: _Scaled, gb_n: float, theta: float, delta: flo
     ok = bool(np.isfinite(cl) and cl <= limit)
     if not ok:
         ctx.last_reason = (f"closed loop unstable (max Re pole {np.max(poles.real):.3g})" if not np.isfinite(cl)
-                           else f"{source} reconstruction ill-conditioned, its norm (>= {cl:.6g}) no better than"
-                           f" a refused candidate's {ctx.refused_cl:.6g}" if useless
                            else f"certified norm {cl:.6g} > gamma {gb:.6g} (1 + {CERT_RTOL})")
     log.debug("certificate (%s) at gamma_b %.6g: %s (norm %.6g)", source, gb, "pass" if ok else "fail", cl)
     return _Cand(ok, float(cl), float(gb), poles, K, float(delta), float(theta), source)
 
 
-def _loop_arrays(ctx: _Ctx, K):
-    """``(A, B, C, D)`` of the closed loop of the original plant with ``K = (Ak, Bk, Ck, Dk)``: the arithmetic
+def _tentative(ctx: _Ctx, loop, poles, K, gb: float, limit: float, delta: float, theta: float, source: str):
+    """Certificate of a stable candidate that :func:`_conditioned` will refuse (nearly marginal or too
+    fast): one level test at ``limit`` (:func:`_norm_below`) instead of the norm. Such a candidate counts
+    only through "is its norm below X": as the reserve (its norm is evaluated if it is delivered,
+    :func:`_exact`) and in ``gamma_upper`` (evaluated in :func:`_pending_upper` only when the test says
+    it is below both the best exhibited norm and the LMI value). ``cl`` is then ``limit``, an upper bound
+    (ok) or, not ok, a lower bound of the norm. Measured (2026-12-22): 1.0 ms instead of 3.5-7 ms for
+    the norm (HF2D10, HF2D14, HF2D_IS5, ROC9)."""
+    ok = _norm_below(*loop, poles, limit)
+    if not ok:
+        ctx.last_reason = f"certified norm >= {limit:.6g} > gamma {gb:.6g} (1 + {CERT_RTOL}) (level test)"
+    log.debug("level test (%s) at %.6g: %s", source, limit, "pass" if ok else "fail")
+    return _Cand(ok, float(limit), float(gb), poles, K, float(delta), float(theta), source, loop if ok else None)
+
+
+def _norm_below(A, B, C, D, poles, x: float) -> bool:
+    """True when the stable system ``(A, B, C, D)`` (eigenvalues ``poles``) has ``||G||_inf < x``: ``sigma_max(D)
+    < x`` and no imaginary-axis eigenvalue of the Hamiltonian at ``x`` (the level-set test of
+    :func:`asedesign.lti.hinf_norm`, the same matrix or pencil and tolerance, made once)."""
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    if x == np.inf:
+        return True
+    if D.size and np.linalg.norm(D, 2) >= x:
+        return False
+    if n == 0 or m == 0 or p == 0:
+        return True
+    R, S = D.T @ D - x**2 * np.eye(m), D @ D.T - x**2 * np.eye(p)
+    if np.linalg.cond(R) > 1e6:
+        Z = np.zeros
+        ev = sla.eigvals(np.block([[A, Z((n, n)), B, Z((n, p))], [Z((n, n)), -A.T, Z((n, m)), -C.T],
+                                   [C, Z((p, n)), D, -x * np.eye(p)], [Z((m, n)), B.T, -x * np.eye(m), D.T]]),
+                         sla.block_diag(np.eye(2 * n), Z((m + p, m + p))))
+    else:
+        Ri, Si = np.linalg.inv(R), np.linalg.inv(S)
+        ev = np.linalg.eigvals(np.block([[A - B @ Ri @ D.T @ C, -x * B @ Ri @ B.T],
+                                         [x * C.T @ Si @ C, -A.T + C.T @ D @ Ri @ B.T]]))
+    ev = ev[np.isfinite(ev)]
+    tol = 1e-8 * max(1.0, float(np.max(np.abs(poles))))
+    w = np.unique(np.abs(ev[np.abs(ev.real) < tol + 1e-6 * np.abs(ev)].imag))
+    if w.size == 0:
+        return True
+    # as hinf_norm: the eigenvalues taken as imaginary are crossings only if sigma_max reaches x between them
+    # (the tolerance scales with the fastest pole: near-axis eigenvalues of stiff loops are taken too)
+    mids = w if w.size == 1 else 0.5 * (w[:-1] + w[1:])
+    return bool(np.max(freqresp_sigma_max(A, B, C, D, np.r_[mids, np.abs(poles)])) < x)
+
+
+def _exact(c):
+    """Candidate ``c`` with its norm evaluated (certificate against ``gamma_b (1 + CERT_RTOL)``) when only
+    a level test was made (:func:`_tentative`); a refused candidate stays not ok."""
+    if c is None or c.loop is None:
+        return c
+    limit = c.gb * (1.0 + CERT_RTOL)
+    cl = _certified_norm(*c.loop, c.poles, limit=limit)
+    return replace(c, ok=bool(c.ok and np.isfinite(cl) and cl <= limit), cl=float(cl), loop=None)
+
+
+def _pending_upper(ctx: _Ctx, best, upper: float, g_lmi: float) -> float:
+    """``upper`` lowered by the norms of the refused candidates certified by a level test only: each is
+    evaluated only if the test at ``min(upper, g_lmi)`` says it is below (above the LMI value it cannot
+    change ``gamma_opt`` nor ``attained``)."""
+    for c in ctx.pending:
+        if c.K is best.K or not _norm_below(*c.loop, c.poles, min(upper, g_lmi)):
+            continue
+        r = _exact(c)
+        if r.ok:
+            upper = min(upper, r.cl)
+    return upper
+
+
+def _loop_arrays(full, nmeas: int, ncon: int, K):
+    """``(A, B, C, D)`` of the closed loop of the plant ``full`` with ``K = (Ak, Bk, Ck, Dk)``: the arithmetic
     of :func:`asedesign.reduction.lower_lft` (through :func:`closed_loop`), the same operations in the same
     order, on arrays only (no state-space objects: a certificate's fixed cost on small plants)."""
     Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, dtype=float)) for m in K)
     if not all(np.all(np.isfinite(m)) for m in (Ak, Bk, Ck, Dk)):
         raise InputError("K", "non-finite entries", "must be finite")
-    A, B, C, D = ctx.full
-    nmeas, ncon = ctx.nmeas, ctx.ncon
+    A, B, C, D = full
     nw, nz = D.shape[1] - ncon, D.shape[0] - nmeas
     B1, B2 = B[:, :nw], B[:, nw:]
     C1, C2 = C[:nz], C[nz:]
@@ -1069,7 +1149,8 @@ def _direct(ctx: _Ctx, lv: _Level, *, conditioned: bool = True):
     gb1, gb2 = gv * (1.0 + b) + ctx.floor, gv * (1.0 + 2.0 * b) + ctx.floor
     best = None
     for a, gb in ((1.0, gb1), (1.0 + 0.5 * b, gb1), (1.0 + b, gb2)):
-        for Om, src in _direct_candidates(ctx, spb, a * np.diag(lv.sig), gb / gs, eliminated=a > 1.0):
+        for Om, src in _direct_candidates(ctx, spb, a * np.diag(lv.sig), gb / gs, eliminated=a > 1.0,
+                                          key=(id(lv), a)):
             c = _certify(ctx, Om, lv.sp, gb, a * float(np.max(lv.sig)), ctx.margin, src, conditioned)
             if conditioned:
                 c = _conditioned(ctx, c)
@@ -1080,12 +1161,19 @@ def _direct(ctx: _Ctx, lv: _Level, *, conditioned: bool = True):
     return best
 
 
-def _direct_candidates(ctx: _Ctx, spb: _Scaled, X, gb_s: float, *, eliminated: bool):
+def _direct_candidates(ctx: _Ctx, spb: _Scaled, X, gb_s: float, *, eliminated: bool, key=None):
     """``(Omega, source)`` from the point ``(X, X)`` at ``gb_s``, made lazily in the order they are
     certified: the two best Iwasaki-Skelton controllers, then (``eliminated``; the form needs
-    ``I - X^2`` invertible) the eliminated change-of-variables one, only if those were not accepted."""
+    ``I - X^2`` invertible) the eliminated change-of-variables one, only if those were not accepted.
+    ``key`` (hashable, naming the point ``X`` of one level): the ``gamma``-free part of the Iwasaki-Skelton
+    formula (:func:`_projected_prep`) is kept in ``ctx.prep`` and reused at every ``gb_s`` of that point."""
     try:
-        proj = _reconstruct_projected(spb, X, X, gb_s)[:2]
+        prep = ctx.prep.get(key) if key is not None else None
+        if prep is None:
+            prep = _projected_prep(spb, X, X)
+            if key is not None:
+                ctx.prep[key] = prep
+        proj = _reconstruct_projected(spb, X, X, gb_s, prep)[:2]
     except np.linalg.LinAlgError as exc:
         ctx.last_reason = f"reconstruction from the gamma-optimal point failed: {exc}"
         proj = []
@@ -1119,7 +1207,8 @@ def _direct_ladder(ctx: _Ctx, lv: _Level):
     gb = gv * (1.0 + b) + ctx.floor
     for f in LADDER:
         for a in (1.0 + 0.5 * b, 1.0):
-            for Om, src in _direct_candidates(ctx, spb, a * np.diag(lv.sig), f * gb / gs, eliminated=True):
+            for Om, src in _direct_candidates(ctx, spb, a * np.diag(lv.sig), f * gb / gs, eliminated=True,
+                                              key=(id(lv), a)):
                 c = _certify(ctx, Om, lv.sp, gb, a * float(np.max(lv.sig)), ctx.margin, src.replace("direct", "ladder"),
                              screen=True)
                 if c is not None and c.ok:
@@ -1140,7 +1229,10 @@ def _conditioned(ctx: _Ctx, c):
         log.debug("%s", ctx.last_reason)
         if np.max(c.poles.real) <= ctx.slow_limit and (ctx.reserve is None or speed < _speed(ctx.reserve)):
             ctx.reserve = c  # certified, only fast: delivered if the conditioned fallbacks are no slower
-        ctx.refused_cl = min(ctx.refused_cl, c.cl)  # still a certified controller: an upper bound
+        if c.loop is None:
+            ctx.refused_cl = min(ctx.refused_cl, c.cl)  # still a certified controller: an upper bound
+        else:
+            ctx.pending.append(c)  # level test only: its norm in _pending_upper
         return replace(c, ok=False)
     return c
 
@@ -1484,13 +1576,15 @@ def _reconstruct(ctx: _Ctx, levels, *, direct: bool, fast: bool):
     if best is not None and best.ok:
         if ctx.reserve is not None and _speed(ctx.reserve) <= _speed(best):
             # the fallback is no better conditioned than the certified direct candidate: the latter
-            return ctx.reserve
+            r = _exact(ctx.reserve)
+            if r.ok:
+                return r
         return best
     if direct:  # the verified point itself, without the conditioning filter
         c = _direct(ctx, top, conditioned=False)
         if _better(c, best):
             best = c
-    return best
+    return _exact(best)
 
 
 def _assemble(P, ctx: _Ctx, levels, best, lqg, t_start, fail):
@@ -1505,7 +1599,7 @@ def _assemble(P, ctx: _Ctx, levels, best, lqg, t_start, fail):
     if not best.ok:
         return fail(SolverStatus.CERTIFICATE_FAILED, levels[-1].info, ctx.last_reason, g_lmi, best.gb, rej=K,
                     cl=best.cl, poles=best.poles, theta=best.theta, res=best.delta)
-    upper = min(best.cl, lqg, ctx.refused_cl)
+    upper = _pending_upper(ctx, best, min(best.cl, lqg, ctx.refused_cl), g_lmi)
     g_opt = min(g_lmi, upper)
     seq = tuple(lv.gv * ctx.g0 for lv in levels)
     gain = levels[-1].gain / max(levels[-1].gv, ctx.floor)

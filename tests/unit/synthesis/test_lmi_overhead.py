@@ -99,27 +99,65 @@ def _lqg_setup(refdir, name):
     return pl, parts, full, sp, lqg, om
 
 
-def test_ill_conditioned_candidate_certified_against_the_refused_norm(refdir):
-    """A candidate that the conditioning filter will refuse and that cannot become the reserve counts
-    only if its norm is below the best refused one: certified against that limit. Above it: not ok
-    (a lower bound of its norm, above the limit); below it: the same certificate as without the filter."""
+def test_ill_conditioned_candidate_certified_by_a_level_test(refdir):
+    """A candidate that the conditioning filter will refuse counts only through "is its norm below X":
+    certified by one level test at gamma_b (1 + CERT_RTOL) (``cl`` that bound, the closed loop kept), its
+    norm evaluated on demand (``_exact``) to the plain certificate's value. Below its norm: not ok."""
     pl, parts, full, sp, lqg, om = _lqg_setup(refdir, "DIS5")
 
-    def ctx(refused):
-        c = lmi_mod._Ctx(full, parts[8], pl.nmeas, pl.ncon, 1.0, "CLARABEL", {}, 3e-3, 1e-6, 1e-9, 0.1,
-                         slow_limit=-1e-12, fast_limit=0.0)  # every controller is "too fast"
-        c.reserve = lmi_mod._Cand(True, 1.0, 1.0, np.array([-1.0 + 0j]), (np.zeros((1, 1)),) * 4, 0.0, 1.0, "direct")
-        c.refused_cl = refused
-        return c
+    def ctx():
+        return lmi_mod._Ctx(full, parts[8], pl.nmeas, pl.ncon, 1.0, "CLARABEL", {}, 3e-3, 1e-6, 1e-9, 0.1,
+                            slow_limit=-1e-12, fast_limit=0.0)  # every controller is "too fast"
 
-    plain = lmi_mod._certify(ctx(np.inf), om, sp, lqg, 1.0, 0.0, "direct")
-    assert plain.ok and plain.cl == pytest.approx(lqg, rel=1e-12)
-    same = lmi_mod._certify(ctx(2.0 * lqg), om, sp, lqg, 1.0, 0.0, "direct", conditioned=True)
-    assert same.ok and same.cl == plain.cl
-    c = ctx(0.5 * lqg)
-    worse = lmi_mod._certify(c, om, sp, lqg, 1.0, 0.0, "direct", conditioned=True)
-    assert not worse.ok and 0.5 * lqg < worse.cl <= plain.cl * (1 + 1e-12)
-    assert "refused candidate" in c.last_reason
+    plain = lmi_mod._certify(ctx(), om, sp, lqg, 1.0, 0.0, "direct")
+    assert plain.ok and plain.cl == pytest.approx(lqg, rel=1e-12) and plain.loop is None
+    limit = lqg * (1 + lmi_mod.CERT_RTOL)
+    c = ctx()
+    tent = lmi_mod._certify(c, om, sp, lqg, 1.0, 0.0, "direct", conditioned=True)
+    assert tent.ok and tent.cl == limit and tent.loop is not None
+    assert lmi_mod._exact(tent).cl == plain.cl and lmi_mod._exact(tent).ok
+    refused = lmi_mod._conditioned(c, tent)
+    assert not refused.ok and c.reserve is tent and c.pending == [tent] and c.refused_cl == np.inf
+    c2 = ctx()
+    low = lmi_mod._certify(c2, om, sp, 0.99 * lqg / (1 + lmi_mod.CERT_RTOL), 1.0, 0.0, "direct", conditioned=True)
+    assert not low.ok and low.loop is None and "level test" in c2.last_reason
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_level_test_agrees_with_the_norm(seed):
+    """``_norm_below(x)`` is ``||G||_inf < x`` (stable systems, 1 % either side of the norm, with and
+    without a feedthrough, one stiff system whose near-axis Hamiltonian eigenvalues must be discarded)."""
+    rng = np.random.default_rng(seed)
+    n = 6
+    A = rng.standard_normal((n, n))
+    if seed == 3:
+        A[0, 0] = -1e9  # a pole near -1e9: the imaginary-axis tolerance 1e-8 x 1e9 takes in slow eigenvalues
+    A -= (np.max(np.linalg.eigvals(A).real) + 0.1) * np.eye(n)
+    B, C = rng.standard_normal((n, 2)), rng.standard_normal((3, n))
+    D = 0.1 * rng.standard_normal((3, 2)) if seed % 2 else np.zeros((3, 2))
+    poles = np.linalg.eigvals(A)
+    g = lmi_mod._certified_norm(A, B, C, D, poles)
+    assert lmi_mod._norm_below(A, B, C, D, poles, 1.01 * g)
+    assert not lmi_mod._norm_below(A, B, C, D, poles, 0.99 * g)
+    assert lmi_mod._norm_below(A, B, C, D, poles, np.inf)
+
+
+def test_pending_candidates_evaluated_only_below_the_lmi_value(refdir, monkeypatch):
+    """A refused candidate certified by a level test enters gamma_upper with its exact norm when that is
+    below both the best exhibited norm and the LMI value; otherwise its norm is never evaluated."""
+    pl, parts, full, sp, lqg, om = _lqg_setup(refdir, "DIS5")
+    c = lmi_mod._Ctx(full, parts[8], pl.nmeas, pl.ncon, 1.0, "CLARABEL", {}, 3e-3, 1e-6, 1e-9, 0.1,
+                     slow_limit=-1e-12, fast_limit=0.0)
+    tent = lmi_mod._certify(c, om, sp, lqg, 1.0, 0.0, "direct", conditioned=True)
+    lmi_mod._conditioned(c, tent)
+    best = lmi_mod._Cand(True, 2.0 * lqg, 2.0 * lqg, tent.poles, (np.zeros((1, 1)),) * 4, 0.0, 1.0, "direct")
+    calls = []
+    orig = lmi_mod._certified_norm
+    monkeypatch.setattr(lmi_mod, "_certified_norm", lambda *a, **k: calls.append(1) or orig(*a, **k))
+    assert lmi_mod._pending_upper(c, best, best.cl, 0.999 * lqg) == best.cl and not calls  # above the LMI value
+    up = lmi_mod._pending_upper(c, best, best.cl, 1.5 * lqg)
+    assert up == pytest.approx(lqg, rel=1e-12) and len(calls) == 1
+    assert lmi_mod._pending_upper(c, tent, best.cl, 1.5 * lqg) == best.cl  # the delivered one itself: skipped
 
 
 def test_refinement_restores_a_bound_cut_for_a_numerical_failure(refdir, monkeypatch):
@@ -172,3 +210,47 @@ def test_lqg_far_below_the_level_no_sdp_reconstruction(refdir, monkeypatch):
     lv = lmi_mod._Level(sp, 1.05 * lqg, 1.05 * lqg, np.eye(n), np.eye(n), np.eye(n), np.ones(n), 0.0, 1.0, None)
     with pytest.raises(AssertionError, match="SDP reconstruction"):
         lmi_mod._reconstruct(ctx, [lv], direct=True, fast=True)
+
+
+def test_projected_formula_from_its_gamma_free_part(refdir, monkeypatch):
+    """The Iwasaki-Skelton candidates from ``_projected_prep`` (made once per point) are bitwise those
+    made from scratch, with the residuals of the LMI built at each gamma_b (DIS5's verified point at the
+    ladder's levels); ``_direct_candidates`` with a key keeps that part and reuses it."""
+    pl = _plant(refdir, "DIS5")
+    seen = {}
+    orig = lmi_mod._reconstruct
+
+    def spy(ctx, levels, **kw):
+        seen["ctx"], seen["lv"] = ctx, levels[-1]
+        return orig(ctx, levels, **kw)
+
+    monkeypatch.setattr(lmi_mod, "_reconstruct", spy)
+    lmi_mod.hinf_lmi(pl.sys, pl.nmeas, pl.ncon)
+    ctx, lv = seen["ctx"], seen["lv"]
+    gs, sp = lmi_mod._scaled_level(ctx, lv)
+    X = (1.0 + 0.5 * ctx.backoff) * np.diag(lv.sig)
+    prep = lmi_mod._projected_prep(sp, X, X)
+    T, sig = lmi_mod._balancing_transform(X, X)
+    sig = np.maximum(sig, 1.0)
+    off = np.sqrt(sig**2 - 1.0)
+    P = np.block([[np.diag(sig), np.diag(off)], [np.diag(off), np.diag(sig)]])
+    gb = lv.gv * (1.0 + ctx.backoff) + ctx.floor
+    checked = 0
+    for f in lmi_mod.LADDER:
+        g = f * gb / gs
+        Theta, Gam, Lam = lmi_mod._brl_data(lmi_mod._transform(sp, T), P, g)  # the data built at g
+        assert np.array_equal(prep[0] - g * prep[1], Theta) and np.array_equal(prep[2], Gam)
+        assert np.array_equal(prep[3], Lam)
+        ref = lmi_mod._reconstruct_projected(sp, X, X, g)
+        new = lmi_mod._reconstruct_projected(sp, X, X, g, prep)
+        assert len(new) == len(ref) and all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(ref, new))
+        for res, Om in new:  # the residuals are those of the LMI built at g
+            GOL = Gam @ Om @ Lam
+            assert res == pytest.approx(np.linalg.eigvalsh(lmi_mod._sym(Theta + GOL + GOL.T)).max() / g, rel=1e-9)
+            checked += 1
+    assert checked >= 4
+    ctx.prep.clear()
+    first = [Om for Om, _s in lmi_mod._direct_candidates(ctx, sp, X, gb / gs, eliminated=False, key="p")]
+    assert set(ctx.prep) == {"p"} and first
+    again = [Om for Om, _s in lmi_mod._direct_candidates(ctx, sp, X, gb / gs, eliminated=False, key="p")]
+    assert len(first) == len(again) and all(np.array_equal(a, b) for a, b in zip(first, again))
