@@ -273,9 +273,10 @@ class DesignSettings(Section):
     synthesis: str = _key("lmi", _choice(SYNTHESIS_METHODS), "-",
                           '"lmi" (cvxpy + Clarabel, ~50 s on the seed wing, cost ~ n^6: minutes above ~40 states; '
                           'Riccati as the report\'s cross-check) or "riccati" (control.hinfsyn, seconds); both certified alike')
-    lmi_backoff: float = _key(0.2, _POS, "-",
+    lmi_backoff: float = _key(0.003, _POS, "-",
                               "LMI synthesis: controller built at gamma_b = (1 + lmi_backoff) gamma_opt (hinf_lmi's "
-                              "backoff; the seed wing: closed loop 0.15 % above gamma_opt, stable 0.5-25 m/s at tau_d; docs/synthesis.md)")
+                              "backoff; seed wing: 0.2 makes the full-order and reduced controllers stable at tau_d to 25 m/s, "
+                              "but doubles the tuning time; docs/synthesis.md)")
     tune: bool = _key(True, _bool, "-", "run the delay-aware fixed-order tuning (stage 9)")
     tune_speeds: tuple[float, ...] = _key((20.0, 21.0, 22.0, 23.0), _reals(minimum=0.0, strict=True), "m/s",
                                           "margin speeds of requirement (b)")

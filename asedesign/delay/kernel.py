@@ -72,7 +72,7 @@ def _checked_arrays(A, tau) -> tuple[np.ndarray, np.ndarray]:
         raise InputError("A", A, "must be a sequence of equal-size square matrices") from None
     if Arr.ndim != 3 or Arr.shape[1] != Arr.shape[2] or Arr.shape[1] == 0 or Arr.shape[0] == 0:
         raise InputError("A", f"array of shape {Arr.shape}", "must have shape (K+1, n, n) with n >= 1")
-    if not np.all(np.isfinite(Arr)):
+    if not np.isfinite(Arr).all():
         raise InputError("A", "non-finite entries", "all entries must be finite")
     try:
         t = np.atleast_1d(np.asarray(tau, dtype=float))
@@ -80,7 +80,7 @@ def _checked_arrays(A, tau) -> tuple[np.ndarray, np.ndarray]:
         raise InputError("tau", tau, "must be a sequence of real delays [s]") from None
     if t.shape != (Arr.shape[0],):
         raise InputError("tau", tau, f"must have one delay per matrix ({Arr.shape[0]})")
-    if not np.all(np.isfinite(t)) or np.any(t < 0):
+    if not np.isfinite(t).all() or (t < 0).any():
         raise InputError("tau", tau, "delays must be finite and >= 0 [s]")
     return Arr, t
 
@@ -137,7 +137,7 @@ class DDE:
     @property
     def tau_max(self) -> float:
         """Largest delay [s]."""
-        return float(np.max(self.tau))
+        return float(self.tau.max())
 
     @property
     def is_real(self) -> bool:
@@ -180,6 +180,10 @@ def as_dde(A, tau=None, *, neutral=None) -> DDE:
         if neutral is None and np.all(np.diff(A.tau) > 0) and A.tau[0] == 0.0:
             return A
         A, tau = list(A.A), list(A.tau)
+    if neutral is None and isinstance(A, np.ndarray):
+        fast = _merged_stack(A, tau)
+        if fast is not None:
+            return fast
     if isinstance(A, np.ndarray) and A.ndim == 2:
         raise InputError("A", f"array of shape {A.shape}", "must be a sequence of square matrices (one per delay)")
     try:
@@ -222,6 +226,39 @@ def as_dde(A, tau=None, *, neutral=None) -> DDE:
     return DDE(out, uniq)
 
 
+def _merged_stack(A: np.ndarray, tau):
+    """:func:`as_dde` of a real stack ``A (K+1, n, n)`` whose checks all pass, else ``None`` (the general path
+    then raises the error). Same values as the general path (``0 + A_k`` summed per delay in order)."""
+    if A.ndim != 3 or A.dtype != np.float64 or A.shape[0] == 0 or A.shape[1] != A.shape[2] or A.shape[1] == 0:
+        return None
+    try:
+        t = np.asarray(tau, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return None
+    if t.size != A.shape[0] or t[0] != 0.0 or not np.isfinite(t).all() or (t < 0).any() or not np.isfinite(A).all():
+        return None
+    if t.size == 1 or (t[1:] > t[:-1]).all():  # distinct sorted delays: np.unique(t) is t, out[k] = 0 + A_k
+        out = np.zeros(A.shape)
+        out += A
+        return _trusted_dde(out, t.copy())
+    uniq = np.unique(t)
+    out = np.zeros((uniq.size,) + A.shape[1:])
+    for a, tk in zip(A, t):
+        out[int(np.searchsorted(uniq, tk))] += a
+    return _trusted_dde(out, uniq)
+
+
+def _trusted_dde(A: np.ndarray, tau: np.ndarray) -> DDE:
+    """A :class:`DDE` without channels from fresh, already checked arrays (no copies, no re-checks)."""
+    d = object.__new__(DDE)
+    K1, n = A.shape[0], A.shape[1]
+    arrays = {"A": A, "tau": tau, "B": np.zeros((K1, n, 0)), "C": np.zeros((K1, 0, n)), "D": np.zeros((K1, 0, 0))}
+    for name, arr in arrays.items():
+        arr.setflags(write=False)
+        set_array(d, name, arr)
+    return d
+
+
 def _arrays(A, tau) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(A, DDE):
         return A.A, A.tau
@@ -231,19 +268,24 @@ def _arrays(A, tau) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------------------
 # characteristic matrix
 # --------------------------------------------------------------------------------------
+def _weighted(e: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """``sum_k e_k A_k`` as complex ``(n, n)``: the ``dot`` of ``np.tensordot(e, A, axes=1)`` (same rounding)."""
+    n = A.shape[1]
+    T = np.dot(e.reshape(1, e.shape[0]), A.reshape(A.shape[0], n * n)).reshape(n, n)
+    return T.astype(complex, copy=False)
+
+
 def char_matrix(A: np.ndarray, tau: np.ndarray, lam: complex) -> np.ndarray:
     """``T(lam)`` (eq. 49) of checked arrays ``A (K+1, n, n)``, ``tau (K+1,)`` (no input checks)."""
-    e = np.exp(-lam * tau)
-    T = np.tensordot(e, A, axes=1).astype(complex)
-    T[np.diag_indices_from(T)] -= lam
+    T = _weighted(np.exp(-lam * tau), A)
+    T.reshape(-1)[:: T.shape[0] + 1] -= lam
     return T
 
 
 def char_matrix_dlam(A: np.ndarray, tau: np.ndarray, lam: complex) -> np.ndarray:
     """``T'(lam) = -I - sum_k tau_k A_k exp(-lam tau_k)`` of checked arrays (no input checks)."""
-    e = -tau * np.exp(-lam * tau)
-    T = np.tensordot(e, A, axes=1).astype(complex)
-    T[np.diag_indices_from(T)] -= 1.0
+    T = _weighted(-tau * np.exp(-lam * tau), A)
+    T.reshape(-1)[:: T.shape[0] + 1] -= 1.0
     return T
 
 
@@ -372,6 +414,14 @@ def newton_iterate(A, tau, norms, lam, *, v0=None, tol=1e-15, maxiter=40, real=F
         return _newton(A, tau, norms, complex(lam), v0, tol, maxiter, real)
 
 
+def _vnorm(x: np.ndarray) -> float:
+    """``np.linalg.norm(x)`` of a 1-D array, without its dispatch (the same dot products, same rounding)."""
+    if np.iscomplexobj(x):
+        xr, xi = x.real, x.imag
+        return np.sqrt(xr.dot(xr) + xi.dot(xi))
+    return np.sqrt(x.dot(x))
+
+
 def _newton(A, tau, norms, lam, v0, tol, maxiter, real) -> NewtonRoot:
     n = A.shape[1]
     if real:
@@ -385,39 +435,42 @@ def _newton(A, tau, norms, lam, v0, tol, maxiter, real) -> NewtonRoot:
         # a real null vector: take the real part of the best unit vector
         v = v * np.exp(-1j * np.angle(v[np.argmax(np.abs(v))]))
         v = v.real.astype(complex)
-    v = v / np.linalg.norm(v)
+    v = v / _vnorm(v)
     c = v.copy()
+    cc = c.conj()
     J = np.zeros((n + 1, n + 1), dtype=complex)
+    J[n, :n] = cc  # the bordering row (J[n, n] = 0) is the same at every step
     rhs = np.zeros(n + 1, dtype=complex)
     it = 0
     best = None
+    solve, isfinite = np.linalg.solve, np.isfinite
     for it in range(1, maxiter + 1):
         T = char_matrix(A, tau, lam)
         J[:n, :n] = T
         J[:n, n] = char_matrix_dlam(A, tau, lam) @ v
-        J[n, :n] = c.conj()
-        J[n, n] = 0.0
         rhs[:n] = -(T @ v)
-        rhs[n] = 1.0 - c.conj() @ v
+        rhs[n] = 1.0 - cc @ v
         try:
-            dx = np.linalg.solve(J, rhs)
+            dx = solve(J, rhs)
         except np.linalg.LinAlgError:
             break
         if real:
             dx = dx.real.astype(complex)
         v = v + dx[:n]
         lam = lam + dx[n]
-        if not np.all(np.isfinite(v)) or not np.isfinite(lam):
+        if not isfinite(v).all() or not isfinite(lam):
             break
-        step = abs(dx[n]) / (1.0 + abs(lam)) + np.linalg.norm(dx[:n]) / max(np.linalg.norm(v), 1e-300)
+        step = abs(dx[n]) / (1.0 + abs(lam)) + _vnorm(dx[:n]) / max(_vnorm(v), 1e-300)
         if step < tol:
             break
         if it > 6 and best is not None and step > 0.5 * best and step < 1e-11:
             break  # stagnation at rounding level
         best = step if best is None else min(best, step)
-    vn = v / np.linalg.norm(v) if np.all(np.isfinite(v)) and np.linalg.norm(v) > 0 else v
-    if np.isfinite(lam) and np.all(np.isfinite(vn)):
-        res = float(np.linalg.norm(char_matrix(A, tau, lam) @ vn) / residual_scale(tau, norms, lam))
+    finite_v = bool(isfinite(v).all())
+    nv = _vnorm(v) if finite_v else np.nan
+    vn = v / nv if finite_v and nv > 0 else v
+    if isfinite(lam) and isfinite(vn).all():
+        res = float(_vnorm(char_matrix(A, tau, lam) @ vn) / residual_scale(tau, norms, lam))
     else:
         res = np.inf
     if real:

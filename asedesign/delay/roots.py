@@ -49,6 +49,7 @@ __all__ = [
     "collocation_matrix",
     "default_N",
     "low_rank_factors",
+    "real_eigenvalues",
     "real_part_bound",
     "reduced_collocation_matrix",
     "rightmost_roots",
@@ -195,14 +196,17 @@ def reduced_collocation_matrix(A, tau, N: int, *, factors=None) -> np.ndarray:
         return np.sum(d.A, axis=0)
     N = _check_N(N)
     n = d.nstates
-    Dr, dc, L = _reduced_structure(N, tuple(float(t) for t in d.tau))
-    top = np.tensordot(L[:, 0], d.A, axes=1)
+    taus = tuple(float(t) for t in d.tau)
+    Dr, dc, L = _reduced_structure(N, taus)
+    K1 = d.A.shape[0]
+    # np.tensordot(L[:, 0], d.A, axes=1), its dot call (same rounding) without the dispatch
+    top = np.dot(L[:, 0].reshape(1, K1), d.A.reshape(K1, n * n)).reshape(n, n)
     if factors is None:
         facs = [_factor(np.asarray(Ak)) for Ak in d.A[1:]]
     else:
         facs = list(factors)
-        if len(facs) != d.A.shape[0] - 1 or any(U.shape[0] != n or V.shape[1] != n for U, V in facs):
-            raise InputError("factors", len(facs), f"must hold one (U, V) pair per delayed matrix ({d.A.shape[0] - 1})")
+        if len(facs) != K1 - 1 or any(U.shape[0] != n or V.shape[1] != n for U, V in facs):
+            raise InputError("factors", len(facs), f"must hold one (U, V) pair per delayed matrix ({K1 - 1})")
     sizes = [V.shape[0] * N for _, V in facs]
     m = n + sum(sizes)
     M = np.zeros((m, m), dtype=np.result_type(d.A.dtype, float))
@@ -210,12 +214,53 @@ def reduced_collocation_matrix(A, tau, N: int, *, factors=None) -> np.ndarray:
     off = n
     for k, (U, V) in enumerate(facs, start=1):
         r = V.shape[0]
-        Ir = np.eye(r)
-        M[:n, off:off + N * r] = U @ np.kron(L[k, 1:][None, :], Ir)
-        M[off:off + N * r, :n] = np.kron(dc[:, None], Ir) @ V
-        M[off:off + N * r, off:off + N * r] = np.kron(Dr, Ir)
+        KL, Kc, KD = _reduced_krons(N, taus, k, r)
+        M[:n, off:off + N * r] = U @ KL
+        M[off:off + N * r, :n] = Kc @ V
+        M[off:off + N * r, off:off + N * r] = KD
         off += N * r
     return M
+
+
+@functools.lru_cache(maxsize=1024)
+def _reduced_krons(N: int, tau: tuple, k: int, r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``l_r(-tau_k)^T (x) I_r``, ``d_c (x) I_r`` and ``D_r (x) I_r`` of :func:`reduced_collocation_matrix`
+    (cached, read-only: they depend on ``N``, the delays and the rank only)."""
+    Dr, dc, L = _reduced_structure(N, tau)
+    Ir = np.eye(r)
+    out = (np.kron(L[k, 1:][None, :], Ir), np.kron(dc[:, None], Ir), np.kron(Dr, Ir))
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+_I = np.array(1j, dtype="F")  # the imaginary unit scipy.linalg.eig combines wr + i wi with
+
+
+@functools.lru_cache(maxsize=None)
+def _geev_lwork(n: int) -> int:
+    """The workspace ``scipy.linalg.eig`` passes to the real ``geev`` for order ``n`` (its size query)."""
+    work, info = sla.get_lapack_funcs("geev_lwork", dtype=np.float64)(n, compute_vl=0, compute_vr=0)
+    if info != 0:
+        raise ValueError(f"Internal work array size computation failed: {info}")
+    return int(work.real)
+
+
+def real_eigenvalues(M: np.ndarray) -> np.ndarray:
+    """Eigenvalues of a real square matrix (overwritten): ``scipy.linalg.eigvals(M, overwrite_a=True,
+    check_finite=False)``, the same LAPACK ``geev`` call with the same workspace, without its per-call
+    wrappers (the collocation eigenvalues of the tuning are computed ~10^5 times)."""
+    M = np.asarray(M)
+    if M.ndim != 2 or M.shape[0] != M.shape[1] or M.size == 0 or M.dtype != np.float64:
+        return sla.eigvals(M, overwrite_a=True, check_finite=False)
+    geev = sla.get_lapack_funcs("geev", dtype=np.float64)
+    wr, wi, _, _, info = geev(M, lwork=_geev_lwork(M.shape[0]), compute_vl=0, compute_vr=0, overwrite_a=1)
+    if info < 0:
+        raise ValueError(f"illegal value in argument {-info} of internal geev")
+    if info > 0:
+        raise np.linalg.LinAlgError(f"eig algorithm (geev) did not converge (only eigenvalues with order >= {info} "
+                                    "have converged)")
+    return wr + _I * wi
 
 
 def _check_N(N) -> int:

@@ -28,7 +28,7 @@ Each outer iteration (a trust-region SQP, sequential linearised QP):
             ||z||_inf <= Delta
 
    (``theta_j = backoff x delta_j`` keeps the linearised roots slightly inside; the slack ``v``
-   makes the QP always feasible), solved by Clarabel through :func:`asedesign.solvers.solve_cvxpy`;
+   makes the QP always feasible), solved by Clarabel (the data cvxpy would build, :func:`_qp_data`);
    ``B`` is a damped-BFGS (Powell) approximation of the Hessian of the Lagrangian built from the
    QP multipliers;
 4. the step is accepted if the exact merit ``phi = peak + rho sum max(0, c)`` decreases by at
@@ -62,7 +62,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..errors import InputError
-from ..solvers import SolveInfo, SolverStatus, solve_cvxpy
+from ..solvers import SolveInfo, SolverStatus
 from .delayed import default_grid, delayed_freqresp, delayed_hinf, grid_gains
 from .interval import DelayIntervalPeaks
 from .result import EpigraphResult, IterateRecord, TuningResult, verify_design
@@ -193,21 +193,62 @@ def local_peaks(sys, roots=None, *, n_grid: int = 300, n_peaks: int = 6, peak_ra
     return np.concatenate([om, w[band]]), np.concatenate([sg, s[band]])
 
 
-def _qp(sig, G, c, J, theta, B, radius, rho):
-    import cvxpy as cp
+def _qp_data(sig, G, c, J, theta, B, radius, rho):
+    """Clarabel data ``(P, q, A, b)`` of the step QP, exactly as cvxpy builds them for the problem
 
-    n = G.shape[1]
-    z, t = cp.Variable(n), cp.Variable()
-    v = cp.Variable(c.size, nonneg=True)
-    cons_pk = sig + G @ z <= t
-    cons_rt = c + J @ z <= -theta + v
-    prob = cp.Problem(cp.Minimize(t + 0.5 * cp.quad_form(z, cp.psd_wrap(B)) + rho * cp.sum(v)),
-                      [cons_pk, cons_rt, cp.norm_inf(z) <= radius])
-    info = solve_cvxpy(prob)
-    if not info.ok or z.value is None:
+    ``min t + 0.5 z^T B z + rho sum v  s.t.  sig + G z <= t,  c + J z <= -theta + v,  v >= 0,
+    ||z||_inf <= radius`` (variables ``x = [t, z, v, s]``, ``s`` the bound of ``|z|``; rows: ``v >= 0``,
+    the peak rows, the root rows, ``z <= s``, ``-z <= s``, ``s <= radius``; all in the nonnegative cone
+    of ``A x + slack = b``; explicit zeros dropped, ``P`` the upper triangle), so that the solver sees the
+    same numbers as through :func:`asedesign.solvers.solve_cvxpy` without the modelling layer's
+    canonicalisation on every step.
+    """
+    import scipy.sparse as sp
+
+    npk, n = G.shape
+    nc = c.size
+    iz, iv, i_s = 1, 1 + n, 1 + n + nc
+    r_pk, r_rt = nc, nc + npk
+    r_up, r_lo, r_rad = r_rt + nc, r_rt + nc + n, r_rt + nc + 2 * n
+    ar_pk, ar_rt, ar_n = np.arange(npk), np.arange(nc), np.arange(n)
+    rows = [r_pk + ar_pk]
+    cols = [np.zeros(npk, int)]
+    vals = [np.full(npk, -1.0)]
+    for j in range(n):  # z_j: the peak gradients, the root gradients, +-1 of |z_j| <= s
+        rows += [r_pk + ar_pk, r_rt + ar_rt, np.array([r_up + j, r_lo + j])]
+        cols += [np.full(npk + nc + 2, iz + j)]
+        vals += [G[:, j], J[:, j], np.array([1.0, -1.0])]
+    rows += [np.column_stack([ar_rt, r_rt + ar_rt]).ravel(), r_up + ar_n, r_lo + ar_n, np.array([r_rad])]
+    cols += [np.repeat(iv + ar_rt, 2), np.full(2 * n + 1, i_s)]
+    vals += [np.full(2 * nc, -1.0), np.full(2 * n, -1.0), np.array([1.0])]
+    m, nx = r_rad + 1, i_s + 1
+    A = sp.csc_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, nx))
+    A.eliminate_zeros()
+    Bt = sp.triu(sp.csc_array(B), format="coo")
+    P = sp.csc_array((Bt.data, (Bt.row + iz, Bt.col + iz)), shape=(nx, nx))
+    P.eliminate_zeros()
+    b = np.concatenate([np.zeros(nc), -sig, -(c + theta), np.zeros(2 * n), [radius]])
+    q = np.concatenate([[1.0], np.zeros(n), np.full(nc, rho), [0.0]])
+    return P, q, A, b
+
+
+def _qp(sig, G, c, J, theta, B, radius, rho):
+    """The step QP (module docstring, step 3) by Clarabel with its default settings: ``(z, t, v, peak
+    multipliers, root multipliers)`` as cvxpy returns them (``v`` projected on ``v >= 0``), ``None``
+    unless solved (``Solved`` or ``AlmostSolved``)."""
+    import clarabel
+
+    npk, n = G.shape
+    nc = c.size
+    P, q, A, b = _qp_data(sig, G, c, J, theta, B, radius, rho)
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    sol = clarabel.DefaultSolver(P, q, A, b, [clarabel.NonnegativeConeT(b.size)], settings).solve()
+    if str(sol.status) not in ("Solved", "AlmostSolved") or sol.x is None or sol.z is None:
         return None
-    return (np.asarray(z.value, float), float(t.value), np.asarray(v.value, float),
-            np.asarray(cons_pk.dual_value, float), np.asarray(cons_rt.dual_value, float))
+    x, y = np.asarray(sol.x, float), np.asarray(sol.z, float)
+    return (x[1:1 + n].copy(), float(x[0]), np.maximum(x[1 + n:1 + n + nc], 0.0),
+            y[nc:nc + npk].copy(), y[nc + npk:nc + npk + nc].copy())
 
 
 @dataclass

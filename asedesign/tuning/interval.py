@@ -30,16 +30,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
 from .._arrays import readonly, set_array
-from ..delay.kernel import newton_root, root_sensitivity
-from ..delay.roots import low_rank_factors, reduced_collocation_matrix, rightmost_roots
+from ..delay.kernel import newton_iterate, root_sensitivity
+from ..delay.roots import low_rank_factors, real_eigenvalues, reduced_collocation_matrix, rightmost_roots
 from ..errors import InputError
 from .spectral import Scenario
 
 __all__ = ["DelayIntervalPeaks", "IntervalPeaks"]
+
+_TAU0 = np.zeros(1)
+_TAU0.setflags(write=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,9 +84,11 @@ class _Loop:
     """The loop's matrices at one parameter point, with what every delay of the grid shares."""
 
     A: np.ndarray  # (2, n, n): A0, A1
-    norms_merged: list  # ||A0 + A1||_2 (Newton residual scale at tau = 0)
-    norms: list  # ||A0||_2, ||A1||_2 (tau > 0)
+    norms_merged: np.ndarray  # ||A0 + A1||_2 (Newton residual scale at tau = 0)
+    norms: np.ndarray  # ||A0||_2, ||A1||_2 (tau > 0)
     factors: list  # A1 = U V (low_rank_factors), for the reduced collocation matrix
+    merged0: np.ndarray  # (1, n, n): the DDE at tau = 0 as asedesign.delay.as_dde merges it, 0 + A0 + A1
+    merged: np.ndarray  # (2, n, n): the DDE at tau > 0 as as_dde stores it, 0 + A_k
 
 
 class DelayIntervalPeaks:
@@ -128,6 +132,8 @@ class DelayIntervalPeaks:
         self.n_roots = int(n_roots)
         self._key: bytes | None = None
         self._val: IntervalPeaks | None = None
+        self._loop_key: bytes | None = None
+        self._loop_val: _Loop | None = None
         self.n_evals = 0
 
     def add_delays(self, delays) -> None:
@@ -140,12 +146,25 @@ class DelayIntervalPeaks:
         self._key = None
 
     def _loop(self, p) -> _Loop:
+        key = p.tobytes()
+        if self._loop_key == key:  # at() right after __call__ at the same point (the SQP's curvature update)
+            return self._loop_val
+        self._loop_key, self._loop_val = key, self._new_loop(p)
+        return self._loop_val
+
+    def _new_loop(self, p) -> _Loop:
         sys = self.scenario.system(p)
         if sys.A.shape[0] != 2:
             raise InputError("scenario", self.scenario.name, "delay-interval constraints need single-delay loops (A0, A1)")
         A = np.asarray(sys.A, dtype=float)
-        return _Loop(A, [np.linalg.norm(A[0] + A[1], 2)], [np.linalg.norm(A[0], 2), np.linalg.norm(A[1], 2)],
-                     low_rank_factors(list(A), [0.0, self.tau_hi]))
+        merged0 = np.zeros((1,) + A.shape[1:])
+        merged0[0] += A[0]
+        merged0[0] += A[1]
+        merged = np.zeros(A.shape)
+        merged += A
+        return _Loop(A, np.array([np.linalg.norm(A[0] + A[1], 2)]),
+                     np.array([np.linalg.norm(A[0], 2), np.linalg.norm(A[1], 2)]),
+                     low_rank_factors(A, [0.0, self.tau_hi]), merged0, merged)
 
     def _grid_roots(self, loop: _Loop, tau: float) -> np.ndarray:
         """Rightmost collocation estimates at one delay (upper half plane, largest real part first).
@@ -157,19 +176,22 @@ class DelayIntervalPeaks:
         if self.N is None:
             self.N = int(rightmost_roots(list(A), [0.0, self.tau_hi], count=6).N)
         if tau == 0.0:
-            est = sla.eigvals(A[0] + A[1], check_finite=False)
+            est = real_eigenvalues(A[0] + A[1])
         else:
             Nk = max(8, int(np.ceil(self.N * tau / self.tau_hi)))
-            est = sla.eigvals(reduced_collocation_matrix(list(A), [0.0, tau], Nk, factors=loop.factors),
-                              overwrite_a=True, check_finite=False)
+            est = real_eigenvalues(reduced_collocation_matrix(A, [0.0, tau], Nk, factors=loop.factors))
         est = est[np.isfinite(est) & (est.imag >= -1e-9 * (1.0 + np.abs(est)))]
         return est[np.argsort(-est.real, kind="stable")][: self.n_roots]
 
     @staticmethod
     def _track(loop: _Loop, tau: float, lam0: complex, v0=None):
         """Newton-polished root near ``lam0`` at delay ``tau`` (``None`` if it does not converge nearby)."""
-        norms = loop.norms_merged if tau == 0.0 else loop.norms
-        r = newton_root(loop.A, [0.0, tau], complex(lam0), v0=v0, tol=1e-13, maxiter=20, norms=norms)
+        # newton_root(loop.A, [0, tau], ...) on the arrays as_dde merges it to (built once per loop)
+        if tau == 0.0:
+            A, taus, norms = loop.merged0, _TAU0, loop.norms_merged
+        else:
+            A, taus, norms = loop.merged, np.array([0.0, tau]), loop.norms
+        r = newton_iterate(A, taus, norms, complex(lam0), v0=v0, tol=1e-13, maxiter=20)
         if not r.ok or abs(r.lam - lam0) > 0.05 * (1.0 + abs(lam0)):
             return None
         return r
@@ -177,7 +199,13 @@ class DelayIntervalPeaks:
     def _rows(self, p, loop: _Loop, taus, roots):
         dA = self.scenario.dA(p)
         jac = np.empty((len(taus), p.size))
+        done = {}  # rows repeated bit for bit (the padding of missing maxima, lam2 = lam): computed once
         for i, (t, lam) in enumerate(zip(taus, roots)):
+            key = np.array([t, complex(lam).real, complex(lam).imag]).tobytes()
+            if key in done:
+                jac[i] = jac[done[key]]
+                continue
+            done[key] = i
             jac[i] = np.real(root_sensitivity(loop.A, np.array([0.0, t]), lam, dA))
         return jac
 
@@ -227,18 +255,25 @@ class DelayIntervalPeaks:
         grid = [self._grid_roots(loop, float(t)) for t in g]
         alpha = np.array([float(np.max(r.real)) for r in grid])
 
-        def link(lam, i, k):
-            """The root at grid point k on the branch of ``lam`` at i (mutual nearest neighbours)."""
+        # nearest[(i, k)][a]: the root at grid point k nearest to root a at i (k = i -+ 1), each computed once
+        nearest = {}
+        for i in range(n - 1):
+            if grid[i].size and grid[i + 1].size:
+                nearest[(i, i + 1)] = [int(np.argmin(np.abs(grid[i + 1] - lam))) for lam in grid[i]]
+                nearest[(i + 1, i)] = [int(np.argmin(np.abs(grid[i] - lam))) for lam in grid[i + 1]]
+
+        def link(a, i, k):
+            """The root at grid point k on the branch of root a at i (mutual nearest neighbours)."""
             if not 0 <= k < n or grid[k].size == 0:
                 return None
-            j = int(np.argmin(np.abs(grid[k] - lam)))
-            back = int(np.argmin(np.abs(grid[i] - grid[k][j])))
-            return grid[k][j] if abs(grid[i][back] - lam) == 0 else None
+            j = nearest[(i, k)][a]
+            back = nearest[(k, i)][j]
+            return grid[k][j] if abs(grid[i][back] - grid[i][a]) == 0 else None
 
         cands = []  # (estimate, lo, hi, anchor delay, lam, secant d lambda / d tau); lo == hi: a point
         for i in range(n):
-            for lam in grid[i]:
-                lp, ln = link(lam, i, i - 1), link(lam, i, i + 1)
+            for a, lam in enumerate(grid[i]):
+                lp, ln = link(a, i, i - 1), link(a, i, i + 1)
                 if (lp is not None and lp.real > lam.real) or (ln is not None and ln.real > lam.real):
                     continue  # not a maximum of its branch
                 flat = all(q is None or abs(q - lam) <= 1e-7 * (1.0 + abs(lam)) for q in (lp, ln))

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..delay.kernel import DDE
 from ..errors import InputError
 from .epigraph import EpigraphOptions, tune_epigraph
 from .fixed_order import DelayedPlant, ModalParametrization, closed_loop
@@ -213,7 +214,20 @@ class _Cases:
         return True
 
     def scenarios(self, plants, par: ModalParametrization) -> list[Scenario]:
-        return [Scenario(lambda q, P=plants[k], t=tau: closed_loop(P, *par.matrices(q), t),
+        last: dict = {}  # plant -> (q, its loop at some delay): the scenarios of one plant share the matrices
+
+        def build(q, k, tau):
+            key = q.tobytes()
+            hit = last.get(k)
+            if hit is None or hit[0] != key:
+                hit = last[k] = (key, closed_loop(plants[k], *par.matrices(q), tau))
+            cl = hit[1]
+            if float(cl.tau[1]).hex() == float(tau).hex():
+                return cl
+            # closed_loop at another delay: the same matrices (eq. 47), delays (0, tau)
+            return DDE(cl.A, np.array([0.0, float(tau)]), cl.B, cl.C, cl.D)
+
+        return [Scenario(lambda q, k=k, t=tau: build(np.asarray(q, dtype=float), k, t),
                          name=case_name(k, tau), affine=True, performance=perf) for k, tau, _, perf in self.items]
 
     def deltas(self) -> list:

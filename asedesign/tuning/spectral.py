@@ -26,10 +26,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 
 from ..delay.kernel import DDE, cluster_roots, newton_root, root_sensitivity
-from ..delay.roots import reduced_collocation_matrix, rightmost_roots
+from ..delay.roots import real_eigenvalues, reduced_collocation_matrix, rightmost_roots
 from ..errors import InputError
 
 __all__ = ["RootEvaluator", "Scenario"]
@@ -76,7 +75,18 @@ class Scenario:
     _dcache: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
 
     def system(self, p) -> DDE:
-        return _as_system(self.build(np.asarray(p, dtype=float)))
+        """The scenario's DDE at ``p`` (the builder's output; the last two points' are kept: a DDE is
+        immutable and the optimiser asks for the same point several times)."""
+        p = np.asarray(p, dtype=float)
+        key = (p.shape, p.tobytes())
+        memo = self._dcache.setdefault("systems", {})
+        sys = memo.get(key)
+        if sys is None:
+            sys = _as_system(self.build(p))
+            if len(memo) >= 2:
+                memo.pop(next(iter(memo)))
+            memo[key] = sys
+        return sys
 
     def derivatives(self, p) -> list[DDE]:
         """``d system / d p_i`` for each parameter (a list of :class:`DDE`).
@@ -279,8 +289,7 @@ class RootEvaluator:
         """
         if self._default_roots and N is not None:
             # same eigenvalues as the collocation matrix A_N (eq. 57), size n + N rank(A_1)
-            est = sla.eigvals(reduced_collocation_matrix(list(sys.A), list(sys.tau), int(N)),
-                              overwrite_a=True, check_finite=False)
+            est = real_eigenvalues(reduced_collocation_matrix(sys.A, sys.tau, int(N)))
             est = est[np.isfinite(est)]
             est = est[np.argsort(-est.real, kind="stable")][: 2 * self.m + 2]
             return _Raw(est, True, int(N))
