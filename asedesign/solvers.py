@@ -177,6 +177,56 @@ def solve_cvxpy(problem, *, solver: str = "CLARABEL", verbose: bool = False, **o
     return SolveInfo(solver, status, raw, iters, elapsed, message)
 
 
+_CLARABEL_MAP = {
+    "Solved": SolverStatus.OPTIMAL,
+    "AlmostSolved": SolverStatus.OPTIMAL_INACCURATE,
+    "PrimalInfeasible": SolverStatus.INFEASIBLE,
+    "AlmostPrimalInfeasible": SolverStatus.INFEASIBLE,
+    "DualInfeasible": SolverStatus.UNBOUNDED,
+    "AlmostDualInfeasible": SolverStatus.UNBOUNDED,
+    "MaxIterations": SolverStatus.MAX_ITERATIONS,
+    "MaxTime": SolverStatus.MAX_ITERATIONS,
+    "NumericalError": SolverStatus.NUMERICAL_ERROR,
+    "InsufficientProgress": SolverStatus.NUMERICAL_ERROR,
+}
+
+
+@dataclass(frozen=True, eq=False)
+class ConicSolution:
+    """Primal ``x`` and dual ``z`` of a problem solved by :func:`solve_clarabel` (``None`` when absent)."""
+
+    info: SolveInfo
+    x: np.ndarray | None
+    z: np.ndarray | None
+
+
+def solve_clarabel(P, q, A, b, cones, **settings) -> ConicSolution:
+    """Solve ``min 0.5 x'Px + q'x  s.t.  A x + s = b, s in cones`` with Clarabel directly.
+
+    For small problems solved many times (the tuning's step QPs), where cvxpy's canonicalisation
+    per solve costs more than the solve: the caller builds Clarabel's data (``P`` upper triangular,
+    CSC) itself. ``cones`` is a list of Clarabel cone objects; ``settings`` are set on
+    ``clarabel.DefaultSettings`` (``verbose`` is off unless given). Status mapped like
+    :func:`solve_cvxpy` (``"Solved"`` -> optimal, ``"AlmostSolved"`` -> optimal_inaccurate, ...).
+    """
+    import clarabel
+
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    for k, v in settings.items():
+        if not hasattr(st, k):
+            raise InputError("settings", k, "is not a Clarabel setting")
+        setattr(st, k, v)
+    t0 = time.perf_counter()
+    sol = clarabel.DefaultSolver(P, q, A, b, cones, st).solve()
+    raw = str(sol.status)
+    info = SolveInfo("CLARABEL", _CLARABEL_MAP.get(raw, SolverStatus.FAILED), raw, int(sol.iterations),
+                     time.perf_counter() - t0, "")
+    x = None if sol.x is None else np.asarray(sol.x, float)
+    z = None if sol.z is None else np.asarray(sol.z, float)
+    return ConicSolution(info, x, z)
+
+
 _IPOPT_MAP = {
     "Solve_Succeeded": SolverStatus.OPTIMAL,
     "Solved_To_Acceptable_Level": SolverStatus.OPTIMAL_INACCURATE,

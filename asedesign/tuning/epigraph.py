@@ -62,7 +62,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..errors import InputError
-from ..solvers import SolveInfo, SolverStatus
+from ..solvers import SolveInfo, SolverStatus, solve_clarabel
 from .delayed import default_grid, delayed_freqresp, delayed_hinf, grid_gains
 from .interval import DelayIntervalPeaks
 from .result import EpigraphResult, IterateRecord, TuningResult, verify_design
@@ -241,12 +241,10 @@ def _qp(sig, G, c, J, theta, B, radius, rho):
     npk, n = G.shape
     nc = c.size
     P, q, A, b = _qp_data(sig, G, c, J, theta, B, radius, rho)
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    sol = clarabel.DefaultSolver(P, q, A, b, [clarabel.NonnegativeConeT(b.size)], settings).solve()
-    if str(sol.status) not in ("Solved", "AlmostSolved") or sol.x is None or sol.z is None:
+    sol = solve_clarabel(P, q, A, b, [clarabel.NonnegativeConeT(b.size)])
+    if not sol.info.ok or sol.x is None or sol.z is None:
         return None
-    x, y = np.asarray(sol.x, float), np.asarray(sol.z, float)
+    x, y = sol.x, sol.z
     return (x[1:1 + n].copy(), float(x[0]), np.maximum(x[1 + n:1 + n + nc], 0.0),
             y[nc:nc + npk].copy(), y[nc + npk:nc + npk + nc].copy())
 
