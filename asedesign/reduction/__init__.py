@@ -17,6 +17,7 @@ from .controller import (
     ControllerReduction,
     controller_order_scan,
     lower_lft,
+    lower_lft_arrays,
     reduce_controller,
     reduction_error,
 )
@@ -35,6 +36,7 @@ __all__ = [
     "hankel_norm_approximation",
     "hankel_singular_values",
     "lower_lft",
+    "lower_lft_arrays",
     "reduce_controller",
     "reduction_error",
     "stable_unstable_decomposition",

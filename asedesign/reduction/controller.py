@@ -78,6 +78,27 @@ def lower_lft(P, K, *, nmeas: int, ncon: int):
         raise InputError("K", f"{Dk.shape[0]} outputs x {Dk.shape[1]} inputs",
                          f"must have ncon = {ncon} outputs and nmeas = {nmeas} inputs")
     nw, nz = nu_tot - ncon, ny_tot - nmeas
+    Acl, Bcl, Ccl, Dcl = lower_lft_arrays((A, B, C, D), (Ak, Bk, Ck, Dk), nmeas=nmeas, ncon=ncon)
+    kw = {}
+    lab_in, lab_out = getattr(P, "input_labels", None), getattr(P, "output_labels", None)
+    if lab_in is not None and lab_out is not None:
+        kw = {"inputs": list(lab_in)[:nw], "outputs": list(lab_out)[:nz]}
+    return as_statespace(Acl, Bcl, Ccl, Dcl, **kw)
+
+
+def lower_lft_arrays(P, K, *, nmeas: int, ncon: int):
+    """``(A, B, C, D)`` of ``F_l(P, K)`` from float arrays ``P = (A, B, C, D)``, ``K = (Ak, Bk, Ck, Dk)``
+    of consistent sizes (not re-checked: for hot loops whose inputs are validated once, e.g. the LMI
+    certificates); :func:`lower_lft` is this arithmetic behind its input checks.
+
+    Raises
+    ------
+    InputError
+        ``I - D22 D_K`` singular (ill-posed loop).
+    """
+    A, B, C, D = P
+    Ak, Bk, Ck, Dk = K
+    nw, nz = D.shape[1] - ncon, D.shape[0] - nmeas
     B1, B2 = B[:, :nw], B[:, nw:]
     C1, C2 = C[:nz], C[nz:]
     D11, D12, D21, D22 = D[:nz, :nw], D[:nz, nw:], D[nz:, :nw], D[nz:, nw:]
@@ -93,12 +114,7 @@ def lower_lft(P, K, *, nmeas: int, ncon: int):
     ])
     Bcl = np.vstack([B1 + B2 @ DkRi @ D21, Bk @ Ri @ D21])
     Ccl = np.hstack([C1 + D12 @ DkRi @ C2, D12 @ S @ Ck])
-    Dcl = D11 + D12 @ DkRi @ D21
-    kw = {}
-    lab_in, lab_out = getattr(P, "input_labels", None), getattr(P, "output_labels", None)
-    if lab_in is not None and lab_out is not None:
-        kw = {"inputs": list(lab_in)[:nw], "outputs": list(lab_out)[:nz]}
-    return as_statespace(Acl, Bcl, Ccl, Dcl, **kw)
+    return Acl, Bcl, Ccl, D11 + D12 @ DkRi @ D21
 
 
 def _input_weight(P, K, nmeas, ncon):

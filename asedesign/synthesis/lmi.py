@@ -1095,27 +1095,15 @@ def _pending_upper(ctx: _Ctx, best, upper: float, g_lmi: float) -> float:
 
 
 def _loop_arrays(full, nmeas: int, ncon: int, K):
-    """``(A, B, C, D)`` of the closed loop of the plant ``full`` with ``K = (Ak, Bk, Ck, Dk)``: the arithmetic
-    of :func:`asedesign.reduction.lower_lft` (through :func:`closed_loop`), the same operations in the same
-    order, on arrays only (no state-space objects: a certificate's fixed cost on small plants)."""
-    Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, dtype=float)) for m in K)
-    if not all(np.all(np.isfinite(m)) for m in (Ak, Bk, Ck, Dk)):
+    """``(A, B, C, D)`` of the closed loop of the plant ``full`` with ``K = (Ak, Bk, Ck, Dk)``:
+    :func:`asedesign.reduction.lower_lft_arrays` (the arithmetic of :func:`closed_loop`) on arrays only,
+    no state-space objects (a certificate's fixed cost on small plants)."""
+    from ..reduction.controller import lower_lft_arrays
+
+    Kf = tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in K)
+    if not all(np.all(np.isfinite(m)) for m in Kf):
         raise InputError("K", "non-finite entries", "must be finite")
-    A, B, C, D = full
-    nw, nz = D.shape[1] - ncon, D.shape[0] - nmeas
-    B1, B2 = B[:, :nw], B[:, nw:]
-    C1, C2 = C[:nz], C[nz:]
-    D11, D12, D21, D22 = D[:nz, :nw], D[:nz, nw:], D[nz:, :nw], D[nz:, nw:]
-    R = np.eye(nmeas) - D22 @ Dk
-    if np.linalg.cond(R) > 1e12:
-        raise InputError("K", "D_K", "closed loop is not well-posed: I - D22 D_K is singular")
-    Ri = np.linalg.inv(R)
-    S = np.eye(ncon) + Dk @ Ri @ D22
-    DkRi = Dk @ Ri
-    Acl = np.block([[A + B2 @ DkRi @ C2, B2 @ S @ Ck], [Bk @ Ri @ C2, Ak + Bk @ Ri @ D22 @ Ck]])
-    Bcl = np.vstack([B1 + B2 @ DkRi @ D21, Bk @ Ri @ D21])
-    Ccl = np.hstack([C1 + D12 @ DkRi @ C2, D12 @ S @ Ck])
-    return Acl, Bcl, Ccl, D11 + D12 @ DkRi @ D21
+    return lower_lft_arrays(full, Kf, nmeas=nmeas, ncon=ncon)
 
 
 def _screened(ctx: _Ctx, K) -> bool:
