@@ -64,7 +64,7 @@ def _command_modules():
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ._common import memory_option
+    from ._common import memory_option, threads_option
 
     parser = _Parser(
         prog="asedesign",
@@ -84,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--max-memory", type=memory_option, default=None, metavar="SIZE",
                        help="refuse problems whose largest arrays exceed SIZE (e.g. 16G; default: "
                             "$ASEDESIGN_MAX_MEMORY or half the physical memory)")
+        p.add_argument("--blas-threads", type=threads_option, default=1, metavar="N",
+                       help="BLAS threads (default 1: results then do not depend on the machine's core count, "
+                            "see asedesign.reproducibility)")
         if hasattr(mod, "add_arguments"):
             mod.add_arguments(p)
         p.set_defaults(_module=mod)
@@ -124,7 +127,10 @@ def main(argv=None) -> int:
         level = logging.WARNING - 10 * args.verbose
         logging.basicConfig(level=max(level, logging.DEBUG), format="%(levelname)s %(name)s: %(message)s")
         args.echo = (lambda *a, **k: None) if args.json else (lambda *a, **k: print(*a, **k))
-        summary = args._module.run(args)
+        from ..reproducibility import blas_threads
+
+        with blas_threads(args.blas_threads):
+            summary = args._module.run(args)
         if args.json:
             print(json.dumps(summary, indent=2, default=_json_default))
         return 0

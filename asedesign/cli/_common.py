@@ -67,6 +67,17 @@ def memory_option(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r}: {exc.rule}") from None
 
 
+def threads_option(text: str) -> int:
+    """``--blas-threads``: an integer >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1 or str(text).strip() != str(n):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 1")
+    return n
+
+
 def parse_memory(text: str, name: str) -> float:
     """Bytes of a size such as ``"2e9"``, ``"512M"`` or ``"16G"``."""
     m = re.fullmatch(r"\s*([0-9.eE+]+)\s*([KMGT]?)i?B?\s*", str(text), flags=re.IGNORECASE)

@@ -32,7 +32,7 @@ def run(args) -> dict:
     if cache_dir.exists() and not cache_dir.is_dir():
         raise InputError("--cache-dir", str(cache_dir), "must be a folder (a file of that name exists)")
     cache = Cache(cache_dir, enabled=not args.no_cache)
-    res = run_design(problem, out_dir=out, cache=cache, figures=not args.no_figures,
+    res = run_design(problem, out_dir=out, cache=cache, figures=not args.no_figures, blas_threads=args.blas_threads,
                      progress=lambda line: print(line, file=sys.stderr, flush=True))
     args.echo((out / "report.md").read_text(encoding="utf-8"))
     args.echo(f"results: {out}")

@@ -278,7 +278,7 @@ def tuning_cache_key(run: DesignRun, problem, rfa_key: str) -> str:
 # the runner
 # ---------------------------------------------------------------------------------------------
 def run_design(problem, *, out_dir, cache: Cache | None = None, progress: Callable[[str], None] | None = None,
-               figures: bool = True, stop_after: str | None = None) -> DesignRun:
+               figures: bool = True, stop_after: str | None = None, blas_threads: int | None = 1) -> DesignRun:
     """Run the design chain on ``problem`` and write ``out_dir``.
 
     Parameters
@@ -294,17 +294,32 @@ def run_design(problem, *, out_dir, cache: Cache | None = None, progress: Callab
         Write the figures.
     stop_after : str, optional
         Last stage to run (one of :data:`STAGES`); default all.
+    blas_threads : int or None
+        BLAS threads during the run (default 1: the design's outcome depends on the thread count at
+        the rounding level, :mod:`asedesign.reproducibility`); ``None`` leaves them as they are.
 
     Raises
     ------
     InputError
-        ``stop_after`` unknown, ``out_dir`` a file or not writable, or bad settings.
+        ``stop_after`` unknown, ``blas_threads`` not an integer >= 1 or None, ``out_dir`` a file or not
+        writable, or bad settings.
     """
-    from ..settings import actuator_settings, design_settings, weight_settings
+    from ..reproducibility import blas_threads as blas_limit, check_blas_threads
 
     if stop_after is not None and stop_after not in STAGES:
         raise InputError("stop_after", stop_after, f"must be one of {STAGES}")
+    check_blas_threads(blas_threads)
     folder = open_results(out_dir)
+    with blas_limit(blas_threads):
+        return _run_design(problem, folder, cache=cache, progress=progress, figures=figures, stop_after=stop_after,
+                           blas_threads=blas_threads)
+
+
+def _run_design(problem, folder, *, cache, progress, figures, stop_after, blas_threads) -> DesignRun:
+    """:func:`run_design` behind its checks, inside the BLAS thread limit."""
+    from ..reproducibility import environment
+    from ..settings import actuator_settings, design_settings, weight_settings
+
     try:
         design = design_settings(problem)
         actuator_settings(problem)
@@ -315,7 +330,8 @@ def run_design(problem, *, out_dir, cache: Cache | None = None, progress: Callab
         run = DesignRun(problem=problem, out_dir=folder.out, folder=folder)
         S = run.summary
         S.update(problem=problem.name, source=problem.source, inputs_key=inputs_key(problem),
-                 units={"speed": "m/s", "frequency": "Hz", "delay": "s", "time": "s"})
+                 units={"speed": "m/s", "frequency": "Hz", "delay": "s", "time": "s"},
+                 environment=environment(blas_threads))
         structure = _structure_stage(run, ctx)
         gaf, gkey = _gaf_stage(run, ctx, structure)
         rfa, rkey = _rfa_stage(run, ctx, gaf.gafs, gkey)

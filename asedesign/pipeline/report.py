@@ -239,6 +239,13 @@ def _report(run: DesignRun) -> str:
     S = run.summary
     P = PAPER_VALUES
     lines = [f"# Design report: {S['problem']}", "", f"Source: `{S.get('source')}`", ""]
+    env = S.get("environment")
+    if env:
+        pk = ", ".join(f"{k} {v}" for k, v in env["packages"].items() if v)
+        th = env.get("blas_threads")
+        lines += [f"Computed with Python {env['python']} ({env['machine']}), {pk}; BLAS threads: "
+                  f"{th if th is not None else 'as the process had them (not pinned)'} "
+                  "(the design's outcome depends on it at the rounding level, `asedesign.reproducibility`).", ""]
     warn = report_warnings(S)
     if warn:
         lines += ["## Warnings", ""] + [f"- {w}" for w in warn] + [""]

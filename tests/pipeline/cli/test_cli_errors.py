@@ -136,6 +136,8 @@ CASES = [
     ("memory limit lowered (structure)", ["modes", "{small}", "--max-memory", "1K"], "beam.n_elements",
      "limit 1 KiB"),
     ("memory limit not a size", ["modes", "{small}", "--max-memory", "lots"], "--max-memory", "size"),
+    ("--blas-threads 0", ["modes", "{small}", "--blas-threads", "0"], "--blas-threads", ">= 1"),
+    ("--blas-threads 1.5", ["design", "{small}", "--blas-threads", "1.5"], "--blas-threads", ">= 1"),
     ("bad [design] key, stage command", ["synthesize", "{bad_design}", "--out", "{tmp}/o"], "design.rfa_lags", ">= 1"),
     ("unstable weight, design", ["design", "{bad_weights}", "--out", "{tmp}/o"], "weights.per_den", "stable"),
     # output folders

@@ -1,0 +1,102 @@
+"""Reproducible numerics: the BLAS thread count, and the environment a result was computed in.
+
+A multi-threaded BLAS splits a matrix product over threads and sums the parts in another order,
+so results differ at the rounding level with the number of threads. Most of the chain does not
+care, but the seed-wing design does, visibly: its H-infinity controller at ``(1 + lmi_backoff)
+gamma_opt`` is one member of a degenerate suboptimal family, its 5-state reduction and the local
+optimum of the nonsmooth tuning then follow a different path. Measured on the same machine
+(2026-12-22, 2 cores, OpenBLAS 0.3.31): with 2 BLAS threads the tuned controller's exact-delay
+H-infinity at V_d is 0.7363 (requirement (c) not met), with 1 thread 0.5407 (met). Every certificate
+holds either way; what the design *delivers* differs.
+
+:func:`run_design <asedesign.pipeline.design.run_design>` and the command line therefore run with
+**one BLAS thread** by default (``blas_threads=1``; ``None`` leaves the process as it is). The
+matrices of this toolkit are small (at most a few hundred rows), where one thread is as fast as two
+(cold seed-wing design on 2 cores: 1 min 50 s with one thread, 1 min 55 s with two). Library calls
+outside the pipeline (``hinf_lmi``, ``tune_epigraph``, ...) leave the thread count to the caller:
+wrap them in :func:`blas_threads` for the same guarantee.
+
+The limit is applied with ``threadpoolctl`` to every BLAS/OpenMP pool loaded in the process
+(numpy's and scipy's OpenBLAS, SCS's) and restored on exit.
+"""
+from __future__ import annotations
+
+import contextlib
+import platform
+import sys
+from collections.abc import Iterator
+
+from .errors import InputError
+
+__all__ = ["blas_threads", "check_blas_threads", "environment"]
+
+#: Packages whose versions decide the numbers (recorded by :func:`environment`).
+PACKAGES = ("numpy", "scipy", "casadi", "cvxpy", "clarabel", "control", "slycot", "threadpoolctl")
+
+
+def check_blas_threads(n) -> int | None:
+    """``n`` as the thread count (``None`` = leave unchanged); :class:`InputError` unless an integer >= 1."""
+    if n is None:
+        return None
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InputError("blas_threads", n, "must be an integer >= 1 (or None to leave the BLAS threads as they are)")
+    return int(n)
+
+
+@contextlib.contextmanager
+def blas_threads(n: int | None = 1) -> Iterator[int | None]:
+    """Run the block with at most ``n`` threads in every BLAS (and OpenMP) pool of the process.
+
+    Parameters
+    ----------
+    n : int or None
+        Thread limit (``>= 1``); ``None`` changes nothing.
+
+    Yields
+    ------
+    int or None
+        The limit in force.
+
+    Raises
+    ------
+    InputError
+        ``n`` not an integer >= 1 or None.
+    """
+    n = check_blas_threads(n)
+    if n is None:
+        yield None
+        return
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=n):
+        yield n
+
+
+def environment(blas_threads_in_force: int | None = None) -> dict:
+    """Versions of Python and of the numerical packages, the machine, and the BLAS pools.
+
+    Parameters
+    ----------
+    blas_threads_in_force : int or None
+        The limit a run used (recorded as given).
+
+    Returns
+    -------
+    dict
+        ``{"python", "machine", "packages": {name: version}, "blas": [{"library", "version",
+        "num_threads"}], "blas_threads"}``.
+    """
+    from importlib import metadata
+
+    from threadpoolctl import threadpool_info
+
+    pk = {}
+    for name in PACKAGES:
+        try:
+            pk[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pk[name] = None
+    pools = [{"library": i.get("internal_api"), "version": i.get("version"), "num_threads": i.get("num_threads")}
+             for i in threadpool_info()]
+    return {"python": sys.version.split()[0], "machine": f"{platform.system()} {platform.machine()}",
+            "packages": pk, "blas": pools, "blas_threads": blas_threads_in_force}
