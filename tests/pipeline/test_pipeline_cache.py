@@ -58,6 +58,19 @@ def test_sweep_local_processes_in_case_order():
     assert res.results == tuple(c["x"] ** 2 + c["y"] for c in cases)
 
 
+def _worker_blas_threads(case):
+    from threadpoolctl import threadpool_info
+
+    return sorted({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+
+
+def test_sweep_workers_pinned_to_one_blas_thread():
+    cases = grid(x=[1.0, 2.0])
+    assert all(r == [1] for r in run_sweep(_worker_blas_threads, cases, max_workers=2).results)
+    with pytest.raises(InputError, match="blas_threads"):
+        run_sweep(_square, cases, blas_threads=0)
+
+
 def test_sweep_dask_equals_local():
     distributed = pytest.importorskip("dask.distributed")
     cases = monte_carlo(6, seed=3, x=0.1)
