@@ -29,6 +29,7 @@ __all__ = ["Section", "ActuatorSettings", "WeightSettings", "DesignSettings", "a
            "weight_settings", "design_settings", "SYNTHESIS_METHODS", "TUNE_METHODS", "TUNE_MARGIN_MODELS"]
 
 SYNTHESIS_METHODS = ("riccati", "lmi")
+LMI_CONTROLLERS = ("central", "lmi")
 TUNE_METHODS = ("epigraph",)  # the barrier methods lost (docs/tuning.md, history) and were removed
 TUNE_MARGIN_MODELS = ("interval",)  # the critical-delay rows lost (docs/tuning.md) and were removed
 
@@ -271,12 +272,16 @@ class DesignSettings(Section):
     delay_speeds: tuple[float, ...] = _key((20.0, 21.0, 22.0, 23.0), _reals(minimum=0.0, strict=True), "m/s",
                                            "speeds of the critical delays (fig. 13)")
     synthesis: str = _key("lmi", _choice(SYNTHESIS_METHODS), "-",
-                          '"lmi" (cvxpy + Clarabel, ~50 s on the seed wing, cost ~ n^6: minutes above ~40 states; '
+                          '"lmi" (cvxpy + Clarabel, ~20 s on the seed wing, cost ~ n^6: minutes above ~40 states; '
                           'Riccati as the report\'s cross-check) or "riccati" (control.hinfsyn, seconds); both certified alike')
     lmi_backoff: float = _key(0.003, _POS, "-",
-                              "LMI synthesis: controller built at gamma_b = (1 + lmi_backoff) gamma_opt (hinf_lmi's "
-                              "backoff; seed wing: 0.2 makes the full-order and reduced controllers stable at tau_d to 25 m/s, "
-                              "but doubles the tuning time; docs/synthesis.md)")
+                              "LMI synthesis: the delivered controller's level gamma_b = (1 + lmi_backoff) gamma_opt "
+                              "(hinf_lmi's backoff; docs/synthesis.md)")
+    lmi_controller: str = _key("central", _choice(LMI_CONTROLLERS), "-",
+                               'LMI synthesis, the delivered full-order controller: "central" = the Glover-Doyle central '
+                               'controller at gamma_b (unique and continuous in the plant; the LMI\'s own if the plant is '
+                               'not regular or it fails) or "lmi" = hinf_lmi\'s reconstruction (one point of the suboptimal '
+                               'set, which rounding picks: docs/pipeline.md, "Reproducibility")')
     tune: bool = _key(True, _bool, "-", "run the delay-aware fixed-order tuning (stage 9)")
     tune_speeds: tuple[float, ...] = _key((20.0, 21.0, 22.0, 23.0), _reals(minimum=0.0, strict=True), "m/s",
                                           "margin speeds of requirement (b)")

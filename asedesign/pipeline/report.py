@@ -193,6 +193,16 @@ def checked_claims(S: dict) -> list:
         rows.append((f"full-order H-inf controller ({sy['controller_order']} states, {sy['method']}): "
                      f"||T_zw||_inf = {sy['closed_loop_hinf']:.4g} <= gamma = {sy['gamma']:.4g} at V_d, solver status `{sy['status']}`",
                      "closed-loop poles and ||T_zw||_inf by the Hamiltonian method (lti.hinf_norm) on the Pade plant at V_d"))
+        own = sy.get("lmi_reconstruction")
+        if own and not own.get("delivered"):
+            rows.append((f"delivered: the central controller at the LMI's level gamma_b = {sy['gamma']:.6g} "
+                         f"(source `{sy.get('source')}`); the LMI's own reconstruction (`{own['source']}`, "
+                         f"{own['order']} states, ||T_zw||_inf = {own['closed_loop_hinf']:.6g}) certified but not delivered",
+                         "slycot sb10fd (Glover-Doyle formulas) at gamma_b; both controllers certified by closed-loop "
+                         "poles and the Hamiltonian-method norm"))
+        elif own:
+            rows.append((f"delivered: the LMI's own reconstruction (`{own['source']}`); the central controller was "
+                         f"refused: {own.get('central_refused', '')}", "check_regular / sb10fd / certificate"))
         g_ric, g_opt = sy.get("gamma_riccati"), sy.get("gamma_opt")
         if sy.get("method") == "lmi" and g_ric is not None and g_opt is not None and math.isfinite(float(g_opt)):
             rows.append((f"LMI optimum gamma_opt = {g_opt:.6g} against the Riccati optimum {g_ric:.6g} "

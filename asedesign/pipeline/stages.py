@@ -453,10 +453,37 @@ def check_speed_poles(gen: Callable, K, speeds, *, nmeas: int, ncon: int) -> dic
     return out
 
 
+def _central_at_lmi_level(gp, res):
+    """The LMI result ``res`` with the central controller at its level ``gamma_b`` delivered instead of
+    its own reconstruction, and a record of both; ``res`` itself (and the reason) if the plant is not
+    regular or the central controller fails its certificate."""
+    import logging
+    from dataclasses import replace
+
+    from ..errors import CertificateError, MissingDependencyError, SolverError
+    from ..synthesis.riccati import central_controller
+
+    own = {"source": res.source, "order": int(res.order), "closed_loop_hinf": float(res.closed_loop_hinf)}
+    try:
+        cen = central_controller(gp.sys, gp.nmeas, gp.ncon, float(res.gamma), gamma_opt=float(res.gamma_opt))
+    except (InputError, SolverError, CertificateError, MissingDependencyError) as exc:
+        logging.getLogger(__name__).warning("central controller at the LMI level not used (%s); delivering the "
+                                            "LMI's own reconstruction", exc)
+        return res, {**own, "delivered": True, "central_refused": str(exc)}
+    out = replace(res, controller=cen.controller, closed_loop_hinf=cen.closed_loop_hinf,
+                  closed_loop_poles=cen.closed_loop_poles, order=cen.order, source="central",
+                  gamma_upper=min(res.gamma_upper, cen.closed_loop_hinf),
+                  gamma_opt=min(res.gamma_opt, cen.closed_loop_hinf),
+                  message=f"{res.message}; delivered: {cen.message}")
+    return out, {**own, "delivered": False}
+
+
 def synthesis_stage(gp, gen: Callable, design) -> Synthesis:
     """H-infinity synthesis on the generalized plant ``gp`` at V_d (``design.synthesis``: LMI or
     Riccati), the closed-loop poles at the check speeds (``gen(V)``: the plant at speed V) and,
-    for the LMI, the Riccati optimum as a cross-check."""
+    for the LMI, the Riccati optimum as a cross-check. With the LMI and ``design.lmi_controller =
+    "central"`` the delivered controller is the central one at the LMI's level ``gamma_b``
+    (:func:`asedesign.synthesis.central_controller`); the LMI's own is recorded beside it."""
     import logging
 
     import control
@@ -464,8 +491,11 @@ def synthesis_stage(gp, gen: Callable, design) -> Synthesis:
     from ..synthesis.lmi import hinf_lmi
     from ..synthesis.riccati import hinf_riccati
 
+    own = None
     if design.synthesis == "lmi":
         res = hinf_lmi(gp.sys, gp.nmeas, gp.ncon, backoff=design.lmi_backoff)  # raises if the certificate fails
+        if design.lmi_controller == "central":
+            res, own = _central_at_lmi_level(gp, res)
     else:
         res = hinf_riccati(gp.sys, gp.nmeas, gp.ncon)
     K = res.controller
@@ -481,6 +511,8 @@ def synthesis_stage(gp, gen: Callable, design) -> Synthesis:
                "design_delay_s": design.delay, "generalized_plant_states": gp.sys.nstates, "gamma_riccati": g_ric,
                "closed_loop_max_real_pole_pade": stab,
                "stable_at_speeds_m_s": [float(v) for v, a in stab.items() if a < 0]}
+    if own is not None:
+        summary["lmi_reconstruction"] = own
     return Synthesis(*(np.asarray(m, dtype=float) for m in (K.A, K.B, K.C, K.D)), summary, res)
 
 

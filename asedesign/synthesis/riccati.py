@@ -24,7 +24,7 @@ from ..lti import as_statespace, hinf_norm, ss_arrays
 from ..solvers import SolveInfo, SolverStatus
 from .lmi import HinfResult, closed_loop
 
-__all__ = ["hinf_riccati", "check_regular"]
+__all__ = ["hinf_riccati", "check_regular", "central_controller"]
 
 log = logging.getLogger(__name__)
 
@@ -183,6 +183,97 @@ def hinf_riccati(P, nmeas: int, ncon: int) -> HinfResult:
                      message=msg, rejected_controller=None if ok else Kss)
     if not ok:
         exc = CertificateError(f"Riccati controller failed its certificate: {msg}")
+        exc.result = res
+        raise exc
+    return res
+
+
+def _remove_d22(K0, D22: np.ndarray):
+    """``K = K0 (I + D22 K0)^-1`` as matrices: the controller for the plant with ``D22`` from the one
+    designed with ``D22 = 0`` (``u = K0 (y - D22 u)``)."""
+    Ak, Bk, Ck, Dk = K0
+    if not np.any(D22):
+        return Ak, Bk, Ck, Dk
+    M = np.linalg.inv(np.eye(Dk.shape[0]) + Dk @ D22)
+    return Ak - Bk @ D22 @ M @ Ck, Bk - Bk @ D22 @ M @ Dk, M @ Ck, M @ Dk
+
+
+def central_controller(P, nmeas: int, ncon: int, gamma: float, *, gamma_opt: float | None = None) -> HinfResult:
+    """The central (Glover-Doyle) H-infinity controller at a given level ``gamma``, certified.
+
+    At ``gamma`` above the optimum the suboptimal controllers form a family; the central one (the
+    free parameter ``Q = 0``, slycot ``sb10fd``) is the unique member built from the stabilising
+    solutions of the two Riccati equations at ``gamma``, so it depends continuously on the plant --
+    unlike a controller reconstructed from an LMI solution, which is whichever point of the
+    suboptimal set the solver stops at (``docs/pipeline.md``, "Reproducibility"). ``D22 != 0`` is
+    removed before and restored after (``K = K0 (I + D22 K0)^-1``). The certificate is that of
+    :func:`hinf_riccati`: closed-loop poles stable and the Hamiltonian-method norm within
+    ``gamma (1 + 1e-3)``.
+
+    Parameters
+    ----------
+    P : control.StateSpace
+        Generalized plant, ``control.hinfsyn`` partition; must be regular (:func:`check_regular`).
+    nmeas, ncon : int
+        Measurements and controls [-].
+    gamma : float
+        Level (> the optimum) [same units as the plant's gain].
+    gamma_opt : float, optional
+        The optimum if known (e.g. :func:`~asedesign.synthesis.hinf_lmi`'s), recorded in the result;
+        default ``gamma``.
+
+    Returns
+    -------
+    HinfResult
+        ``source = "central"``.
+
+    Raises
+    ------
+    InputError
+        ``gamma`` not a finite number > 0; the plant breaks a DGKF assumption.
+    MissingDependencyError
+        slycot is not installed.
+    SolverError
+        ``sb10fd`` fails (``gamma`` at or below the optimum, or a Riccati equation without a
+        stabilising solution).
+    CertificateError
+        The controller does not pass the certificate.
+    """
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float, np.floating)) or not (np.isfinite(gamma) and gamma > 0):
+        raise InputError("gamma", gamma, "must be a finite number > 0")
+    check_regular(P, nmeas, ncon)
+    try:
+        import slycot
+    except ImportError:
+        raise MissingDependencyError("slycot", "the central H-infinity controller (sb10fd)",
+                                     'lmi_controller = "lmi" in the [design] section') from None
+    A, B, C, D = ss_arrays(P)
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    D0 = D.copy()
+    D22 = D[p - nmeas:, m - ncon:].copy()
+    D0[p - nmeas:, m - ncon:] = 0.0
+    t0 = time.perf_counter()
+    try:
+        Ak, Bk, Ck, Dk, rcond = slycot.sb10fd(n, m, p, ncon, nmeas, float(gamma), A, B, C, D0)
+    except Exception as exc:  # slycot raises its own error types
+        info = SolveInfo("sb10fd", SolverStatus.FAILED, type(exc).__name__, None, time.perf_counter() - t0, str(exc))
+        raise SolverError(f"central controller at gamma = {float(gamma):.6g} failed (sb10fd): {exc}", info) from None
+    K = as_statespace(*_remove_d22((Ak, Bk, Ck, Dk), D22), inputs=list(P.output_labels)[-nmeas:],
+                      outputs=list(P.input_labels)[-ncon:], name="K")
+    Acl, Bcl, Ccl, Dcl = closed_loop(P, K, nmeas, ncon)
+    poles = np.linalg.eigvals(Acl)
+    cl = hinf_norm((Acl, Bcl, Ccl, Dcl)).value if np.max(poles.real) < 0 else float("inf")
+    elapsed = time.perf_counter() - t0
+    ok = bool(np.isfinite(cl) and cl <= float(gamma) * (1 + CERT_RTOL))
+    status = SolverStatus.OPTIMAL if ok else SolverStatus.CERTIFICATE_FAILED
+    msg = (f"central controller at gamma={float(gamma):.6g}: certified ||T_zw||_inf={cl:.6g}, order {K.nstates}, "
+           f"Riccati rcond X {rcond[2]:.2g}, Y {rcond[3]:.2g}")
+    info = SolveInfo("sb10fd", status, "ok" if ok else "certificate_failed", None, elapsed, msg)
+    g_opt = float(gamma if gamma_opt is None else gamma_opt)
+    res = HinfResult(K if ok else None, g_opt, float(gamma), cl, poles, status, info, None, elapsed, K.nstates,
+                     message=msg, rejected_controller=None if ok else K, source="central", gamma_upper=cl)
+    if not ok:
+        exc = CertificateError(f"central controller failed its certificate: {msg}")
         exc.result = res
         raise exc
     return res

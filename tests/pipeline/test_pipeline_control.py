@@ -324,3 +324,19 @@ def test_report_states_the_riccati_cross_check_of_an_lmi_design():
     assert rows == [("Riccati cross-check of the LMI optimum not available (control.hinfsyn failed on this plant)",
                      "not checked")]
     assert not any("Riccati" in c for c, _ in checked_claims({"synthesis": {**sy, "method": "riccati"}}))
+
+
+def test_report_says_which_full_order_controller_was_delivered():
+    from asedesign.pipeline.report import checked_claims
+
+    sy = {"controller_order": 38, "method": "lmi", "closed_loop_hinf": 0.47304, "gamma": 0.473096, "status": "optimal",
+          "stable_at_speeds_m_s": [23.0], "closed_loop_max_real_pole_pade": {"23": -0.04}, "gamma_opt": 0.47168,
+          "gamma_riccati": 0.47168, "source": "central",
+          "lmi_reconstruction": {"source": "direct", "order": 36, "closed_loop_hinf": 0.4716803, "delivered": False}}
+    rows = [c for c, _ in checked_claims({"synthesis": sy})]
+    assert any("central controller at the LMI's level gamma_b = 0.473096" in c and "(`direct`, 36 states" in c for c in rows)
+    refused = {**sy, "source": "direct", "lmi_reconstruction": {**sy["lmi_reconstruction"], "delivered": True,
+                                                                "central_refused": "P.D21 = rank 0"}}
+    rows = [c for c, _ in checked_claims({"synthesis": refused})]
+    assert any("the central controller was refused: P.D21 = rank 0" in c for c in rows)
+    assert not any("delivered:" in c for c, _ in checked_claims({"synthesis": {**sy, "lmi_reconstruction": None}}))
