@@ -47,7 +47,8 @@ def run_until(args, stage: str, *, problem=None, out: Path | None = None, **desi
         problem, out = prepare(args, **design)
     cache = Cache(out.parent / ".cache", enabled=not getattr(args, "no_cache", False))
     res = run_design(problem, out_dir=out, cache=cache, stop_after=stage,
-                     progress=lambda line: print(line, file=sys.stderr, flush=True))
+                     progress=lambda line: print(line, file=sys.stderr, flush=True),
+                     blas_threads=args.blas_threads)
     return res.summary
 
 

@@ -47,7 +47,8 @@ def _given_controller(args, speeds) -> dict:
     speeds = speeds if speeds is not None else tuple(problem.design.delay_speeds)
     cache = Cache(out.parent / ".cache", enabled=not getattr(args, "no_cache", False))
     res = run_design(problem, out_dir=out, cache=cache, stop_after="plant",
-                     progress=lambda line: print(line, file=sys.stderr, flush=True))
+                     progress=lambda line: print(line, file=sys.stderr, flush=True),
+                     blas_threads=args.blas_threads)
     study = wing_critical_delays(res.objects["system"], actuator_settings(problem).system(), K.sys, speeds,
                                  problem.flight.rho)
     tc = study.critical_delay_s

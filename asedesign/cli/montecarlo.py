@@ -52,7 +52,8 @@ def _controller(args, problem, cache):
 
     with tempfile.TemporaryDirectory() as tmp:
         run = run_design(problem, out_dir=Path(tmp) / problem.name, cache=cache, figures=False, stop_after="reduction",
-                         progress=lambda line: print(line, file=sys.stderr, flush=True))
+                         progress=lambda line: print(line, file=sys.stderr, flush=True),
+                         blas_threads=args.blas_threads)
         return run.objects["controller_reduced"], "design: reduced controller"
 
 

@@ -17,4 +17,6 @@ def run(args) -> dict:
     args.echo(dump(sy))
     return {"gamma": sy["gamma"], "controller_order": sy["controller_order"],
             "closed_loop_hinf": sy["closed_loop_hinf"], "solver": sy["solver"], "solve_s": sy["solve_s"],
-            "status": sy["status"], "stable_at_speeds_m_s": sy["stable_at_speeds_m_s"]}
+            "status": sy["status"], "stable_at_speeds_m_s": sy["stable_at_speeds_m_s"],
+            "gamma_opt": sy.get("gamma_opt"), "source": sy.get("source"),
+            "lmi_reconstruction": sy.get("lmi_reconstruction")}

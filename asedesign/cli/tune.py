@@ -142,7 +142,8 @@ def _custom(args, n: int, seed: int, spread: float) -> dict:
     design, w = design_settings(problem), weight_settings(problem)
     cache = Cache(out.parent / ".cache", enabled=not getattr(args, "no_cache", False))
     res = run_design(problem, out_dir=out, cache=cache, stop_after="synthesis" if K0 is not None else "delay",
-                     figures=False, progress=lambda line: print(line, file=sys.stderr, flush=True))
+                     figures=False, progress=lambda line: print(line, file=sys.stderr, flush=True),
+                     blas_threads=args.blas_threads)
     system, act, rho = res.objects["system"], res.objects["actuators"], problem.flight.rho
     accels = tuple(map(str, system.data.accel_names))
     if K0 is not None:

@@ -369,6 +369,7 @@ def test_stage_overrides_reach_the_pipeline_as_data(files, monkeypatch, tmp_path
     def fake_run_design(problem, **kw):
         seen["design"] = problem.design
         seen["stop_after"] = kw["stop_after"]
+        seen["blas_threads"] = kw["blas_threads"]
         return Res()
 
     import asedesign.pipeline.design as design
@@ -381,6 +382,9 @@ def test_stage_overrides_reach_the_pipeline_as_data(files, monkeypatch, tmp_path
     assert seen["design"].delay_speeds == (20.0, 22.5) and seen["design"].synthesis == "lmi"  # the default
     assert main(["tune", files["small"], "--order", "3", "--riccati", "--out", str(tmp_path / "o"), "--json"]) == 0
     assert seen["design"].controller_order == 3 and seen["design"].tune is True and seen["design"].synthesis == "riccati"
+    assert seen["blas_threads"] == 1  # the default pin reaches the pipeline ...
+    assert main(["synthesize", files["small"], "--blas-threads", "2", "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert seen["blas_threads"] == 2  # ... and so does --blas-threads (run_design would otherwise pin 1 again)
     assert Path(files["small"]).read_bytes() == before
 
 
