@@ -16,12 +16,16 @@ matrices of this toolkit are small (at most a few hundred rows), where one threa
 outside the pipeline (``hinf_lmi``, ``tune_epigraph``, ...) leave the thread count to the caller:
 wrap them in :func:`blas_threads` for the same guarantee.
 
-The limit is applied with ``threadpoolctl`` to every BLAS/OpenMP pool loaded in the process
-(numpy's and scipy's OpenBLAS, SCS's) and restored on exit.
+The limit is applied with ``threadpoolctl`` to every BLAS/OpenMP pool loaded in the process (numpy's,
+scipy's, SCS's and slycot's OpenBLAS -- slycot, which ships its own, is imported first so that its pool
+is loaded and covered) and restored on exit; ``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS`` and
+``MKL_NUM_THREADS`` are set inside the block for a library first loaded there (its pool then keeps the
+limit after the block).
 """
 from __future__ import annotations
 
 import contextlib
+import os
 import platform
 import sys
 from collections.abc import Iterator
@@ -68,8 +72,37 @@ def blas_threads(n: int | None = 1) -> Iterator[int | None]:
         return
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=n):
-        yield n
+    _load_lazy_pools()
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: str(n) for k in _THREAD_VARS})  # for any library first loaded inside the block
+    try:
+        with threadpool_limits(limits=n):
+            yield n
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+#: Environment variables read by a BLAS / OpenMP runtime when it is first loaded.
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+#: Modules that bring their own BLAS and are otherwise imported only when needed (slycot ships its own
+#: OpenBLAS, measured: a pool the limit missed, whose 2 threads changed the seed-wing design's tuned
+#: H-inf from 0.4883 to 0.5142): imported before the limit is applied, so that it covers (and restores) them.
+_LAZY_BLAS_MODULES = ("scipy.linalg", "slycot", "scs")
+
+
+def _load_lazy_pools() -> None:
+    import importlib
+
+    for name in _LAZY_BLAS_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError:  # optional: not installed, nothing to limit
+            pass
 
 
 def environment(blas_threads_in_force: int | None = None) -> dict:
