@@ -2,12 +2,13 @@
 
 A multi-threaded BLAS splits a matrix product over threads and sums the parts in another order,
 so results differ at the rounding level with the number of threads. Most of the chain does not
-care, but the seed-wing design does, visibly: its H-infinity controller at ``(1 + lmi_backoff)
-gamma_opt`` is one member of a degenerate suboptimal family, its 5-state reduction and the local
-optimum of the nonsmooth tuning then follow a different path. Measured on the same machine
-(2026-12-22, 2 cores, OpenBLAS 0.3.31): with 2 BLAS threads the tuned controller's exact-delay
-H-infinity at V_d is 0.7363 (requirement (c) not met), with 1 thread 0.5407 (met). Every certificate
-holds either way; what the design *delivers* differs.
+care, but the seed-wing design does: the local optimum of its nonsmooth tuning moves with its start,
+and -- with the LMI's own controller (``lmi_controller = "lmi"``), one member of a degenerate
+suboptimal family -- so do the full-order and reduced controllers. Measured on the same machine
+(2026-12-22, 2 cores, OpenBLAS 0.3.31), LMI's own controller: tuned exact-delay H-infinity at V_d
+0.7363 with 2 BLAS threads (requirement (c) not met), 0.5407 with 1 (met); with the default central
+controller 0.5173 and 0.4883 (docs/pipeline.md, "Reproducibility"). Every certificate holds either
+way; what the design *delivers* differs.
 
 :func:`run_design <asedesign.pipeline.design.run_design>` and the command line therefore run with
 **one BLAS thread** by default (``blas_threads=1``; ``None`` leaves the process as it is). The
@@ -32,7 +33,7 @@ from collections.abc import Iterator
 
 from .errors import InputError
 
-__all__ = ["blas_threads", "check_blas_threads", "environment"]
+__all__ = ["blas_threads", "check_blas_threads", "environment", "pin_blas_threads"]
 
 #: Packages whose versions decide the numbers (recorded by :func:`environment`).
 PACKAGES = ("numpy", "scipy", "casadi", "cvxpy", "clarabel", "control", "slycot", "threadpoolctl")
@@ -103,6 +104,24 @@ def _load_lazy_pools() -> None:
             importlib.import_module(name)
         except ImportError:  # optional: not installed, nothing to limit
             pass
+
+
+def pin_blas_threads(n: int) -> None:
+    """At most ``n`` BLAS threads for the rest of the process (worker processes; not restored): the
+    pools of :func:`blas_threads`, the late ones included, and the thread variables.
+
+    Raises
+    ------
+    InputError
+        ``n`` not an integer >= 1.
+    """
+    if check_blas_threads(n) is None:
+        raise InputError("blas_threads", n, "must be an integer >= 1")
+    from threadpoolctl import threadpool_limits
+
+    _load_lazy_pools()
+    os.environ.update({k: str(n) for k in _THREAD_VARS})
+    threadpool_limits(limits=n)
 
 
 def environment(blas_threads_in_force: int | None = None) -> dict:

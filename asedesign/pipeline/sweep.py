@@ -57,13 +57,6 @@ class SweepResult:
     results: tuple
 
 
-def _pin_worker(n: int) -> None:
-    """Worker initializer: at most ``n`` BLAS threads for the worker's life (reproducible, no oversubscription)."""
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(limits=n)
-
-
 def run_sweep(func: Callable[[Mapping[str, Any]], Any], cases: Sequence[Mapping[str, Any]], *,
               executor=None, max_workers: int | None = None, blas_threads: int | None = 1) -> SweepResult:
     """Evaluate ``func(case)`` for every case, in parallel.
@@ -84,14 +77,14 @@ def run_sweep(func: Callable[[Mapping[str, Any]], Any], cases: Sequence[Mapping[
         :func:`~asedesign.pipeline.design.run_design`: results independent of the core count, no
         oversubscription); ``None`` leaves them. Other executors configure their own workers.
     """
-    from ..reproducibility import check_blas_threads
+    from ..reproducibility import check_blas_threads, pin_blas_threads
 
     n_blas = check_blas_threads(blas_threads)
     cases = tuple(dict(c) for c in cases)
     own = executor is None
     if own:
         executor = (ProcessPoolExecutor(max_workers=max_workers) if n_blas is None else
-                    ProcessPoolExecutor(max_workers=max_workers, initializer=_pin_worker, initargs=(n_blas,)))
+                    ProcessPoolExecutor(max_workers=max_workers, initializer=pin_blas_threads, initargs=(n_blas,)))
     try:
         futures = [executor.submit(func, c) for c in cases]
         results = tuple(f.result() for f in futures)

@@ -65,7 +65,7 @@ from ..lti import as_statespace, freqresp_sigma_max, hinf_norm, ss_arrays
 from ..solvers import SolveInfo, SolverStatus, check_sdp_solver, solve_cvxpy
 from .minimal import minimal_plant
 
-__all__ = ["HinfResult", "hinf_lmi", "closed_loop"]
+__all__ = ["HinfResult", "hinf_lmi", "closed_loop", "loop_shift_d22"]
 
 log = logging.getLogger(__name__)
 
@@ -885,17 +885,27 @@ def _unscale_controller(sp: _Scaled, Om, D22):
     Ck = rw * sp.Su @ Ck
     Dk = sp.Su @ Dk @ sp.Sy
     del nur
-    if np.any(D22 != 0):  # loop shift: K = K0 (I + D22 K0)^-1
-        nu = Dk.shape[0]
-        Zm = np.eye(nu) + Dk @ D22
-        if np.linalg.cond(Zm) > 1e12:
-            raise np.linalg.LinAlgError("I + Dk D22 is singular: the loop shift for D22 != 0 is ill-posed")
-        Z = np.linalg.inv(Zm)
-        Ak = Ak - Bk @ D22 @ Z @ Ck
-        Bk = Bk @ (np.eye(D22.shape[0]) - D22 @ Z @ Dk)
-        Ck = Z @ Ck
-        Dk = Z @ Dk
-    return Ak, Bk, Ck, Dk
+    return loop_shift_d22((Ak, Bk, Ck, Dk), D22)
+
+
+def loop_shift_d22(K0, D22):
+    """``K = K0 (I + D22 K0)^-1`` as matrices ``(Ak, Bk, Ck, Dk)``: the controller for a plant with
+    ``D22`` from ``K0``, designed for the same plant with ``D22 = 0`` (``u = K0 (y - D22 u)``);
+    ``K0`` itself when ``D22 = 0``.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``I + Dk D22`` singular (condition number above 1e12): the shift is ill-posed.
+    """
+    Ak, Bk, Ck, Dk = K0
+    if not np.any(D22 != 0):
+        return Ak, Bk, Ck, Dk
+    Zm = np.eye(Dk.shape[0]) + Dk @ D22
+    if np.linalg.cond(Zm) > 1e12:
+        raise np.linalg.LinAlgError("I + Dk D22 is singular: the loop shift for D22 != 0 is ill-posed")
+    Z = np.linalg.inv(Zm)
+    return Ak - Bk @ D22 @ Z @ Ck, Bk @ (np.eye(D22.shape[0]) - D22 @ Z @ Dk), Z @ Ck, Z @ Dk
 
 
 def closed_loop(P, K, nmeas: int, ncon: int):

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import CertificateError, InputError, MissingDependencyError, SolverError
 from ..lti import as_statespace, hinf_norm, ss_arrays
 from ..solvers import SolveInfo, SolverStatus
-from .lmi import HinfResult, closed_loop
+from .lmi import HinfResult, closed_loop, loop_shift_d22
 
 __all__ = ["hinf_riccati", "check_regular", "central_controller"]
 
@@ -169,33 +169,33 @@ def hinf_riccati(P, nmeas: int, ncon: int) -> HinfResult:
         info = SolveInfo("hinfsyn", SolverStatus.FAILED, type(exc).__name__, None, time.perf_counter() - t0, str(exc))
         raise SolverError(f"hinfsyn failed: {exc}", info) from None
     gam = float(gam)
+    return _certified(P, (K.A, K.B, K.C, K.D), nmeas, ncon, gam, solver="hinfsyn", t0=t0, what="Riccati controller",
+                      describe=lambda cl, n: f"gamma={gam:.6g}, certified ||T_zw||_inf={cl:.6g}, order {n}")
+
+
+def _certified(P, K, nmeas: int, ncon: int, gamma: float, *, solver: str, t0: float, what: str, describe,
+               gamma_opt: float | None = None, source: str = "") -> HinfResult:
+    """The certificate of both Riccati routes: closed-loop poles of ``F_l(P, K)`` stable and its
+    Hamiltonian-method norm within ``gamma (1 + CERT_RTOL)``; the result, or a :class:`CertificateError`
+    carrying it. ``K = (Ak, Bk, Ck, Dk)``; ``describe(cl, order)`` is the message."""
     Acl, Bcl, Ccl, Dcl = closed_loop(P, K, nmeas, ncon)
     poles = np.linalg.eigvals(Acl)
     cl = hinf_norm((Acl, Bcl, Ccl, Dcl)).value if np.max(poles.real) < 0 else float("inf")
     elapsed = time.perf_counter() - t0
-    ok = bool(np.isfinite(cl) and cl <= gam * (1 + CERT_RTOL))
+    ok = bool(np.isfinite(cl) and cl <= gamma * (1 + CERT_RTOL))
     status = SolverStatus.OPTIMAL if ok else SolverStatus.CERTIFICATE_FAILED
-    msg = f"gamma={gam:.6g}, certified ||T_zw||_inf={cl:.6g}, order {K.nstates}"
-    info = SolveInfo("hinfsyn", status, "ok" if ok else "certificate_failed", None, elapsed, msg)
-    Kss = as_statespace(K.A, K.B, K.C, K.D, inputs=list(P.output_labels)[-nmeas:],
-                        outputs=list(P.input_labels)[-ncon:], name="K")
-    res = HinfResult(Kss if ok else None, gam, gam, cl, poles, status, info, None, elapsed, K.nstates,
-                     message=msg, rejected_controller=None if ok else Kss)
+    Kss = as_statespace(*K, inputs=list(P.output_labels)[-nmeas:], outputs=list(P.input_labels)[-ncon:], name="K")
+    msg = describe(cl, Kss.nstates)
+    info = SolveInfo(solver, status, "ok" if ok else "certificate_failed", None, elapsed, msg)
+    extra = {"source": source, "gamma_upper": cl} if source else {}
+    res = HinfResult(Kss if ok else None, float(gamma if gamma_opt is None else gamma_opt), float(gamma), cl, poles,
+                     status, info, None, elapsed, Kss.nstates, message=msg,
+                     rejected_controller=None if ok else Kss, **extra)
     if not ok:
-        exc = CertificateError(f"Riccati controller failed its certificate: {msg}")
+        exc = CertificateError(f"{what} failed its certificate: {msg}")
         exc.result = res
         raise exc
     return res
-
-
-def _remove_d22(K0, D22: np.ndarray):
-    """``K = K0 (I + D22 K0)^-1`` as matrices: the controller for the plant with ``D22`` from the one
-    designed with ``D22 = 0`` (``u = K0 (y - D22 u)``)."""
-    Ak, Bk, Ck, Dk = K0
-    if not np.any(D22):
-        return Ak, Bk, Ck, Dk
-    M = np.linalg.inv(np.eye(Dk.shape[0]) + Dk @ D22)
-    return Ak - Bk @ D22 @ M @ Ck, Bk - Bk @ D22 @ M @ Dk, M @ Ck, M @ Dk
 
 
 def central_controller(P, nmeas: int, ncon: int, gamma: float, *, gamma_opt: float | None = None) -> HinfResult:
@@ -255,25 +255,12 @@ def central_controller(P, nmeas: int, ncon: int, gamma: float, *, gamma_opt: flo
     t0 = time.perf_counter()
     try:
         Ak, Bk, Ck, Dk, rcond = slycot.sb10fd(n, m, p, ncon, nmeas, float(gamma), A, B, C, D0)
-    except Exception as exc:  # slycot raises its own error types
+        K = loop_shift_d22((Ak, Bk, Ck, Dk), D22)
+    except Exception as exc:  # slycot raises its own error types; a singular I + Dk D22 a LinAlgError
         info = SolveInfo("sb10fd", SolverStatus.FAILED, type(exc).__name__, None, time.perf_counter() - t0, str(exc))
         raise SolverError(f"central controller at gamma = {float(gamma):.6g} failed (sb10fd): {exc}", info) from None
-    K = as_statespace(*_remove_d22((Ak, Bk, Ck, Dk), D22), inputs=list(P.output_labels)[-nmeas:],
-                      outputs=list(P.input_labels)[-ncon:], name="K")
-    Acl, Bcl, Ccl, Dcl = closed_loop(P, K, nmeas, ncon)
-    poles = np.linalg.eigvals(Acl)
-    cl = hinf_norm((Acl, Bcl, Ccl, Dcl)).value if np.max(poles.real) < 0 else float("inf")
-    elapsed = time.perf_counter() - t0
-    ok = bool(np.isfinite(cl) and cl <= float(gamma) * (1 + CERT_RTOL))
-    status = SolverStatus.OPTIMAL if ok else SolverStatus.CERTIFICATE_FAILED
-    msg = (f"central controller at gamma={float(gamma):.6g}: certified ||T_zw||_inf={cl:.6g}, order {K.nstates}, "
-           f"Riccati rcond X {rcond[2]:.2g}, Y {rcond[3]:.2g}")
-    info = SolveInfo("sb10fd", status, "ok" if ok else "certificate_failed", None, elapsed, msg)
-    g_opt = float(gamma if gamma_opt is None else gamma_opt)
-    res = HinfResult(K if ok else None, g_opt, float(gamma), cl, poles, status, info, None, elapsed, K.nstates,
-                     message=msg, rejected_controller=None if ok else K, source="central", gamma_upper=cl)
-    if not ok:
-        exc = CertificateError(f"central controller failed its certificate: {msg}")
-        exc.result = res
-        raise exc
-    return res
+    return _certified(P, K, nmeas, ncon, float(gamma), solver="sb10fd", t0=t0, what="central controller",
+                      gamma_opt=gamma_opt, source="central",
+                      describe=lambda cl, order: (f"central controller at gamma={float(gamma):.6g}: certified "
+                                                  f"||T_zw||_inf={cl:.6g}, order {order}, Riccati rcond X "
+                                                  f"{rcond[2]:.2g}, Y {rcond[3]:.2g}"))
